@@ -1,0 +1,53 @@
+# formation-mpc: distributed model-predictive formation control of quadcopter swarms.
+# Components, dependencies pointing one way:
+#   qp (dense QP solver) <- mpc (controller of one quadcopter) <- sim, net, dyn <- apps
+cmake_minimum_required(VERSION 3.25)
+project(formation_mpc VERSION 0.1.0 LANGUAGES CXX)
+
+option(FMPC_BUILD_TESTS "Build the test suite" ON)
+option(FMPC_BUILD_BENCHMARKS "Build the benchmark programs" ON)
+option(FMPC_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (on in CI)" OFF)
+option(FMPC_WITH_DDS "Build the Cyclone DDS runtime (net/)" ON)
+option(FMPC_WITH_MUJOCO "Build the MuJoCo rigid-body vehicles (dyn/)" ON)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+find_package(Eigen3 3.4 REQUIRED NO_MODULE)
+
+# Warnings for every target of this project, through one interface target.
+add_library(fmpc_warnings INTERFACE)
+target_compile_options(fmpc_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+                                               -Wold-style-cast -Wcast-align -Wnull-dereference)
+if(FMPC_WARNINGS_AS_ERRORS)
+  target_compile_options(fmpc_warnings INTERFACE -Werror)
+endif()
+
+if(FMPC_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest REQUIRED)
+  include(GoogleTest)
+endif()
+if(FMPC_BUILD_BENCHMARKS)
+  find_package(benchmark REQUIRED)
+endif()
+
+# fmpc_add_gtest(NAME source... LIBS lib...): one gtest executable, its tests discovered by CTest.
+function(fmpc_add_gtest name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gtest_main fmpc_warnings)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS "${ARG_LABELS}")
+endfunction()
+
+# Components in dependency order; a folder that does not exist yet is skipped.
+foreach(component qp mpc dyn sim net apps bench)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
+    add_subdirectory(${component})
+  endif()
+endforeach()

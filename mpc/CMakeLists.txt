@@ -1,0 +1,7 @@
+add_library(fmpc_mpc src/settings.cpp src/obstacle.cpp src/controller.cpp)
+add_library(fmpc::mpc ALIAS fmpc_mpc)
+target_include_directories(fmpc_mpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(fmpc_mpc PUBLIC fmpc::qp Eigen3::Eigen PRIVATE fmpc_warnings)
+if(FMPC_BUILD_TESTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/CMakeLists.txt)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,83 @@
+// The MPC of one quadcopter (Sec. 3, Appendix A). Built once from settings and formation data
+// (setup allocates); step() does not allocate, never throws and never returns NaN.
+#pragma once
+
+#include <fmpc/mpc/message.hpp>
+#include <fmpc/mpc/obstacle.hpp>
+#include <fmpc/mpc/settings.hpp>
+
+#include <Eigen/Core>
+#include <memory>
+#include <span>
+#include <vector>
+
+namespace fmpc {
+
+//! What one quadcopter knows of the formation at setup.
+struct FormationData {
+  struct Neighbour {
+    std::int32_t id = -1;
+    Eigen::Vector3d displacement = Eigen::Vector3d::Zero();  //!< d_j [m]
+  };
+  std::int32_t id = -1;
+  Eigen::Vector3d displacement = Eigen::Vector3d::Zero();    //!< d_i [m] (Eq. 2)
+  std::vector<Neighbour> neighbours;                         //!< N_i: whom i receives from
+  //! Eq. 33 only: r_i at the control steps 0, 1, 2, ... (held after the end). Empty otherwise.
+  std::vector<Eigen::Vector3d> predefined_reference;
+};
+
+enum class StepStatus {
+  kOptimal,     //!< QP solved with every hard constraint
+  kRelaxed,     //!< hard constraints conflicted; solved with penalised slacks
+  kFallback,    //!< QP failed; a safe finite command (braking / last plan) returned
+};
+const char* to_string(StepStatus);
+
+struct StepInput {
+  double time = 0.0;                                   //!< [s] now, t_k
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();  //!< [m] own x_i(k)
+  std::span<const AgentMessage> messages;              //!< latest from neighbours (others ignored)
+  std::span<const SensedAgent> sensed;                 //!< others' current positions (avoidance)
+  std::span<const Obstacle> obstacles;
+};
+
+//! Views into the controller's buffers, valid until the next step().
+struct StepOutput {
+  Eigen::Vector3d command = Eigen::Vector3d::Zero();   //!< u_i(k) [m/s], within velocity bounds
+  std::span<const Eigen::Vector3d> plan;               //!< U_i* (Hu) [m/s]
+  std::span<const Eigen::Vector3d> predicted;          //!< x_i(k+1..k+Hp | k) [m]
+  StepStatus status = StepStatus::kOptimal;
+  int iterations = 0;                                  //!< QP active-set changes
+  int constraints = 0;                                 //!< rows handed to the solver
+  double solve_us = 0.0;                               //!< build + solve wall time [us]
+};
+
+class Controller {
+ public:
+  //! Throws std::invalid_argument on invalid settings or formation data.
+  Controller(const ControllerSettings& settings, const FormationData& formation);
+  ~Controller();
+  Controller(Controller&&) noexcept;
+  Controller& operator=(Controller&&) noexcept;
+
+  const StepOutput& step(const StepInput& input);
+
+  //! The message to broadcast after a step: {id, time, position, time, plan of the last step}.
+  AgentMessage message(const StepInput& input) const;
+
+  const ControllerSettings& settings() const;
+  const FormationData& formation() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+//! Eq. 33: consensus trajectories from z(0) = x(0) - d by Euler at Tr, sampled every T.
+//! adjacency(i, j) != 0 means i receives from j. Returns [agent][step] for steps 0..steps.
+std::vector<std::vector<Eigen::Vector3d>> predefined_references(const Eigen::MatrixXi& adjacency,
+                                                                const std::vector<Eigen::Vector3d>& z0,
+                                                                double period, double euler_step,
+                                                                int steps);
+
+}  // namespace fmpc

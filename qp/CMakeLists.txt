@@ -1,0 +1,7 @@
+add_library(fmpc_qp src/solver.cpp)
+add_library(fmpc::qp ALIAS fmpc_qp)
+target_include_directories(fmpc_qp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(fmpc_qp PUBLIC Eigen3::Eigen PRIVATE fmpc_warnings)
+if(FMPC_BUILD_TESTS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/tests/CMakeLists.txt)
+  add_subdirectory(tests)
+endif()
