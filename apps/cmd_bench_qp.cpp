@@ -1,0 +1,6 @@
+// Placeholder: implemented by its component's work (see commands.hpp).
+#include "commands.hpp"
+#include <cstdio>
+namespace fmpc::app {
+int cmd_bench_qp(const Args&) { std::fputs("fmpc: 'bench qp' is not implemented yet\n", stderr); return 1; }
+}  // namespace fmpc::app

@@ -1,0 +1,65 @@
+// fmpc: the command-line front end. Dispatches to the subcommands of commands.hpp.
+#include "commands.hpp"
+
+#include <cstdio>
+#include <cstring>
+#include <exception>
+#include <stdexcept>
+#include <string>
+
+namespace {
+
+constexpr const char* kUsage =
+    "usage: fmpc <command> [arguments]\n"
+    "  run SCENARIO [--out DIR] [--seed N] [--plot]   fly a scenario, write trajectory.csv and summary.json\n"
+    "  validate SCENARIO                              check a scenario file\n"
+    "  plot DIR                                       figures of a finished run\n"
+    "  experiment NAME [--runs N] [--jobs J] [--out DIR]   the paper's experiments (table1, horizon, reference)\n"
+    "  bench step|qp|swarm|dds ...                    benchmarks\n"
+    "  agent SCENARIO --id I                          one quadcopter's controller as a DDS process\n"
+    "  world SCENARIO                                 the simulated world (mocap + vehicles) as a DDS process\n"
+    "  launch SCENARIO [--out DIR]                    world + one agent process per quadcopter\n";
+
+int dispatch(const std::string& command, const fmpc::app::Args& rest) {
+  using namespace fmpc::app;
+  if (command == "run") return cmd_run(rest);
+  if (command == "validate") return cmd_validate(rest);
+  if (command == "plot") return cmd_plot(rest);
+  if (command == "experiment") return cmd_experiment(rest);
+  if (command == "agent") return cmd_agent(rest);
+  if (command == "world") return cmd_world(rest);
+  if (command == "launch") return cmd_launch(rest);
+  if (command == "bench") {
+    if (rest.empty()) throw std::invalid_argument("bench needs one of: step, qp, swarm, dds");
+    const Args sub(rest.begin() + 1, rest.end());
+    if (rest[0] == "step") return cmd_bench_step(sub);
+    if (rest[0] == "qp") return cmd_bench_qp(sub);
+    if (rest[0] == "swarm") return cmd_bench_swarm(sub);
+    if (rest[0] == "dds") return cmd_bench_dds(sub);
+    throw std::invalid_argument("unknown benchmark '" + rest[0] + "' (step, qp, swarm, dds)");
+  }
+  if (command == "help" || command == "--help" || command == "-h") {
+    std::fputs(kUsage, stdout);
+    return 0;
+  }
+  throw std::invalid_argument("unknown command '" + command + "'\n" + kUsage);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc < 2) {
+    std::fputs(kUsage, stderr);
+    return 2;
+  }
+  const fmpc::app::Args rest(argv + 2, argv + argc);
+  try {
+    return dispatch(argv[1], rest);
+  } catch (const std::invalid_argument& e) {
+    std::fprintf(stderr, "fmpc %s: %s\n", argv[1], e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "fmpc %s: internal error: %s\n", argv[1], e.what());
+    return 1;
+  }
+}
