@@ -1,10 +1,140 @@
-// Placeholder: implemented by its component's work (see commands.hpp).
+// fmpc run / validate / plot / experiment / bench swarm: the simulator's subcommands (sim/).
+#include "args.hpp"
 #include "commands.hpp"
+
+#include <fmpc/sim/metrics.hpp>
+#include <fmpc/sim/paths.hpp>
+#include <fmpc/sim/scenario.hpp>
+#include <fmpc/sim/simulator.hpp>
+
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <cstdio>
+#include <filesystem>
+#include <stdexcept>
+#include <string>
+
 namespace fmpc::app {
-int cmd_run(const Args&) { std::fputs("fmpc: 'run' is not implemented yet\n", stderr); return 1; }
-int cmd_validate(const Args&) { std::fputs("fmpc: 'validate' is not implemented yet\n", stderr); return 1; }
-int cmd_plot(const Args&) { std::fputs("fmpc: 'plot' is not implemented yet\n", stderr); return 1; }
-int cmd_experiment(const Args&) { std::fputs("fmpc: 'experiment' is not implemented yet\n", stderr); return 1; }
-int cmd_bench_swarm(const Args&) { std::fputs("fmpc: 'bench swarm' is not implemented yet\n", stderr); return 1; }
+
+namespace {
+
+std::string stem(const std::string& path) { return std::filesystem::path(path).stem().string(); }
+
+std::string fmt(const char* f, double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, f, v);
+  return b;
+}
+
+std::string opt_m(const std::optional<double>& v) { return v ? fmt("%.3f m", *v) : std::string("-"); }
+
+void print_summary(const sim::Scenario& sc, const sim::Summary& s, const std::string& out) {
+  const auto& c = sc.controller;
+  std::printf("scenario   %s (%s), seed %llu\n", sc.name.c_str(), sc.source.c_str(), static_cast<unsigned long long>(sc.seed));
+  std::printf("setup      %d quadcopters, %s / %s, Hp %d Hu %d, collision %s, connectivity %s\n", sc.size(),
+              to_string(c.formulation), to_string(c.architecture), c.prediction_horizon, c.control_horizon,
+              to_string(c.collision.constraints), to_string(c.connectivity.constraints));
+  std::printf("result     %s", s.success ? "SUCCESS" : "FAILURE");
+  if (s.converged_step)
+    std::printf(", converged at step %d (%.1f s)", *s.converged_step, *s.converged_step * sc.dt);
+  else
+    std::printf(", formation not reached");
+  std::printf(", final formation error %.4f m (tolerance %.3g)\n", s.final_formation_error, sc.success.formation_tolerance);
+  std::printf("distances  min agent %s (D %.3g), min obstacle %s, max edge %s (E %.3g)\n", opt_m(s.min_agent_distance).c_str(),
+              c.collision.safety_distance, opt_m(s.min_obstacle_clearance).c_str(), opt_m(s.max_edge_distance).c_str(),
+              c.connectivity.max_distance);
+  std::printf("violations collisions %d quadcopter-steps, connectivity %d edge-steps\n", s.collisions, s.connectivity_violations);
+  std::printf("solver     median %.1f us, p99 %.1f us, max %.1f us;", s.solve_us.median, s.solve_us.p99, s.solve_us.max);
+  for (const auto& [k, v] : s.statuses) std::printf(" %s %d", k.c_str(), v);
+  std::printf("\nsteps      %d recorded, %.2f s simulated%s\n", s.steps, s.final_time, s.stopped_early ? " (stopped once settled)" : "");
+  if (!out.empty()) std::printf("output     %s/{trajectory.csv,summary.json,scenario.yaml}\n", out.c_str());
+}
+
+//! Runs /usr/bin/python3 scripts/plot.py DIR; returns its exit status.
+int run_plot_script(const std::string& dir) {
+  const std::string script = sim::source_path("scripts/plot.py");
+  if (!std::filesystem::exists(script))
+    throw std::runtime_error("plot script not found at " + script + " (set FMPC_SOURCE_DIR to the source tree)");
+  std::fflush(stdout);
+  const pid_t pid = fork();
+  if (pid < 0) throw std::runtime_error("fork failed");
+  if (pid == 0) {
+    execl("/usr/bin/python3", "python3", script.c_str(), dir.c_str(), static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  int status = 0;
+  if (waitpid(pid, &status, 0) < 0) throw std::runtime_error("waitpid failed");
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+}
+
+std::string one_positional(const ArgParser& p, const char* what) {
+  if (p.positionals().size() != 1) throw std::invalid_argument(std::string("expected exactly one ") + what);
+  return p.positionals()[0];
+}
+
+}  // namespace
+
+int cmd_run(const Args& args) {
+  const ArgParser p(args, {"--out", "--seed", "--threads", "--log-every"}, {"--plot"});
+  const std::string file = one_positional(p, "SCENARIO file");
+  sim::Scenario sc = sim::load_scenario(file);  // throws ScenarioError (exit 2) before anything is written
+  if (p.value("--seed")) {
+    const long seed = p.integer("--seed", 1);
+    if (seed < 0) throw std::invalid_argument("option --seed: must not be negative");
+    sc.seed = static_cast<std::uint64_t>(seed);
+  }
+  for (const auto& w : sim::validate_scenario(sc)) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  sim::SimulatorOptions opt;
+  opt.threads = static_cast<int>(p.integer("--threads", 1));
+  opt.record_every = static_cast<int>(p.integer("--log-every", 1));
+  if (opt.threads < 1 || opt.threads > 256) throw std::invalid_argument("option --threads: must be in [1, 256]");
+  if (opt.record_every < 1) throw std::invalid_argument("option --log-every: must be at least 1");
+  const std::string out = p.value("--out").value_or("out/" + stem(file));
+  sim::Simulator simulator(sc, opt);
+  const sim::Trajectory& tr = simulator.run();
+  const sim::Summary s = sim::summarize(sc, tr);
+  sim::write_run(out, sc, tr, s);
+  print_summary(sc, s, out);
+  if (p.flag("--plot")) {
+    const int rc = run_plot_script(out);
+    if (rc != 0) {
+      std::fprintf(stderr, "fmpc run: plot script failed (exit %d)\n", rc);
+      return 1;
+    }
+  }
+  return 0;
+}
+
+int cmd_validate(const Args& args) {
+  const ArgParser p(args, {}, {});
+  const std::string file = one_positional(p, "SCENARIO file");
+  const sim::Scenario sc = sim::load_scenario(file);
+  for (const auto& w : sim::validate_scenario(sc)) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  int edges = static_cast<int>(sc.adjacency.count());
+  std::printf("%s: valid: '%s', %d quadcopters, %d directed links, %zu obstacles, %d steps of %.3g s, %s / %s\n",
+              file.c_str(), sc.name.c_str(), sc.size(), edges, sc.obstacles.size(), sc.steps(), sc.dt,
+              to_string(sc.controller.formulation), to_string(sc.controller.architecture));
+  return 0;
+}
+
+int cmd_plot(const Args& args) {
+  const ArgParser p(args, {}, {});
+  const std::string dir = one_positional(p, "run folder");
+  if (!std::filesystem::exists(dir + "/trajectory.csv") || !std::filesystem::exists(dir + "/scenario.yaml"))
+    throw std::invalid_argument(dir + ": not a run folder (needs trajectory.csv and scenario.yaml from fmpc run)");
+  const int rc = run_plot_script(dir);
+  return rc == 0 ? 0 : 1;
+}
+
+int cmd_experiment(const Args&) {
+  std::fputs("fmpc: 'experiment' is not implemented yet\n", stderr);
+  return 1;
+}
+
+int cmd_bench_swarm(const Args&) {
+  std::fputs("fmpc: 'bench swarm' is not implemented yet\n", stderr);
+  return 1;
+}
+
 }  // namespace fmpc::app

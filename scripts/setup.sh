@@ -8,7 +8,7 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev
   cyclonedds-dev cyclonedds-tools
   libmujoco-dev libqhull-dev libegl-dev libgl-dev ffmpeg
-  python3 python3-matplotlib python3-numpy
+  python3 python3-matplotlib python3-numpy python3-yaml
 )
 missing=()
 for p in "${packages[@]}"; do

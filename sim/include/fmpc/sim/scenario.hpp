@@ -1,0 +1,95 @@
+// sim/: scenarios, the kinematic swarm simulator and run metrics. May use mpc/ (and dyn/ for the
+// rigid-body plant); used by net/, apps/ and bench/.
+//
+// A Scenario is everything one run needs: quadcopters, formation, graph, obstacles, controller
+// settings, noise and the success criterion. It is a plain value (copy it, edit it, run it);
+// load_scenario() reads the YAML format of docs/scenario.md and write_scenario() writes it back.
+#pragma once
+
+#include <fmpc/mpc/obstacle.hpp>
+#include <fmpc/mpc/settings.hpp>
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace fmpc::sim {
+
+//! Invalid scenario: the message reads "file: key.path: problem". An std::invalid_argument, so the
+//! `fmpc` front end maps it to exit status 2.
+class ScenarioError : public std::invalid_argument {
+ public:
+  using std::invalid_argument::invalid_argument;
+};
+
+struct AgentSpec {
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();      //!< x_i(0) [m]
+  Eigen::Vector3d displacement = Eigen::Vector3d::Zero();  //!< d_i [m] (Eq. 2)
+  bool controlled = true;  //!< false: holds its position (hovering anchor, Sec. 4.3) and still broadcasts
+};
+
+struct NoiseSettings {
+  double position_stddev = 0.0;  //!< [m] Gaussian noise on neighbours' communicated (and sensed) positions
+};
+
+struct SuccessSettings {
+  double formation_tolerance = 0.05;  //!< [m] formation error that counts as converged
+  //! Stop the run early once converged and settled (experiments use it; `fmpc run` does not by default).
+  bool stop_when_settled = false;
+  int settle_steps = 20;              //!< consecutive converged steps with every command below settle_speed
+  double settle_speed = 0.02;         //!< [m/s]
+};
+
+//! The vehicle model. `kinematic` is Eq. 6; `mujoco` (dyn/) reads its own keys from `options_yaml`.
+struct DynamicsSpec {
+  std::string model = "kinematic";
+  std::string options_yaml;  //!< the `dynamics` mapping without `model`, as YAML text ("" if none)
+};
+
+struct Scenario {
+  std::string name;
+  std::string source;         //!< file it was read from (for messages); "" if built in code
+  std::uint64_t seed = 1;
+  double dt = 0.1;            //!< T [s] (Eq. 6); also controller.period
+  double duration = 30.0;     //!< [s] simulated time limit
+  std::vector<AgentSpec> agents;  //!< index = quadcopter id
+  //! (n x n) adjacency(i, j) = 1: i receives from j (j in N_i). Zero diagonal. Has a spanning tree.
+  Eigen::MatrixXi adjacency;
+  std::vector<Obstacle> obstacles;
+  ControllerSettings controller;  //!< controller.period == dt
+  bool second_pass = false;   //!< controller.second_pass: re-broadcast plans and solve again each step
+  double reference_step = 0.01;  //!< controller.reference_step: Euler step T_r of Eq. 33 [s]
+  NoiseSettings noise;
+  SuccessSettings success;
+  DynamicsSpec dynamics;
+
+  int size() const { return static_cast<int>(agents.size()); }
+  //! Number of control steps taken after the initial state: round(duration / dt).
+  int steps() const;
+  //! N_i: whom agent i receives from, in increasing id order.
+  std::vector<int> neighbours(int i) const;
+  //! Collision distances in the x-y plane (controller.collision.plane == xy).
+  bool planar() const { return controller.collision.plane == Plane::kXY; }
+};
+
+//! Reads and validates a scenario file. Throws ScenarioError.
+Scenario load_scenario(const std::string& path);
+//! Parses scenario text; `filename` only names the source in messages. Throws ScenarioError.
+Scenario parse_scenario(const std::string& text, const std::string& filename);
+//! Checks a scenario built or edited in code (what the loader checks after parsing). Throws
+//! ScenarioError. Returns warnings (empty if none), one line each.
+std::vector<std::string> validate_scenario(const Scenario& scenario);
+//! The scenario as YAML with every key explicit (resolved defaults), readable by parse_scenario.
+std::string write_scenario(const Scenario& scenario);
+
+//! Assumption 3: some quadcopter (a root) reaches every other one along information flow
+//! (j -> i when i receives from j). Returns a root, or -1 if there is none.
+int spanning_tree_root(const Eigen::MatrixXi& adjacency);
+
+//! Graph helpers: adjacency matrices in the "row i receives from column j" convention.
+Eigen::MatrixXi complete_graph(int n);
+Eigen::MatrixXi undirected_graph(int n, const std::vector<std::pair<int, int>>& edges);
+
+}  // namespace fmpc::sim

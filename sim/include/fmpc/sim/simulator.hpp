@@ -1,0 +1,69 @@
+// The swarm simulator: one Controller per quadcopter, a Plant, and the messages between them.
+//
+// Step semantics (docs/simulation.md), synchronous and two-phase like the network runtime:
+//   at step k (t_k = k dt), every quadcopter i receives, for each graph neighbour j, the message
+//   {id j, stamp t_k, position x_j(k) + noise, plan_stamp t_{k-1}, plan U_j*(k-1)} (no plan in the
+//   decentralized architecture, nor at k = 0) and senses the other quadcopters within the sensing
+//   radius (noisy positions); then ALL compute u_i(k) (phase 1), then all move (phase 2).
+// Noise is a pure function of (seed, k, receiver, sender), so a run does not depend on the number
+// of threads or the order of queries: same scenario and seed, same trajectory.
+#pragma once
+
+#include <fmpc/mpc/controller.hpp>
+#include <fmpc/sim/plant.hpp>
+#include <fmpc/sim/scenario.hpp>
+#include <fmpc/sim/trajectory.hpp>
+
+#include <functional>
+#include <memory>
+#include <span>
+
+namespace fmpc::sim {
+
+struct SimulatorOptions {
+  int threads = 1;         //!< worker threads for phase 1 (1 = the calling thread only)
+  bool record = true;      //!< keep a Trajectory
+  int record_every = 1;    //!< record steps 0, N, 2N, ... (and the last one)
+  bool brute_force = false;  //!< sensing by scanning everyone instead of the spatial grid (tests)
+  //! Called with every controller input just before the step (tests, tracing); null = none.
+  //! Runs on the worker threads: keep it thread-safe or use threads = 1.
+  std::function<void(int agent, const StepInput& input)> observer;
+};
+
+class Simulator {
+ public:
+  //! Builds one controller per controlled quadcopter (setup allocates). Throws ScenarioError.
+  explicit Simulator(const Scenario& scenario, SimulatorOptions options = {});
+  ~Simulator();
+  Simulator(const Simulator&) = delete;
+  Simulator& operator=(const Simulator&) = delete;
+
+  const Scenario& scenario() const;
+  int step_index() const;      //!< k: positions() is x(k)
+  double time() const;         //!< t_k [s]
+  std::span<const Eigen::Vector3d> positions() const;   //!< (n) x(k) [m]
+
+  //! Phase 1: every quadcopter computes u(k) from x(k) and the plans of step k-1.
+  void compute();
+  std::span<const Eigen::Vector3d> commands() const;    //!< (n) u(k) [m/s] after compute()
+  std::span<const AgentStatus> statuses() const;        //!< (n)
+  std::span<const float> solve_us() const;              //!< (n) [us]
+  //! Phase 2: the plant applies u(k) for dt; k -> k + 1.
+  void advance();
+  //! compute(), record, advance(). Returns false (without advancing) once the run is over:
+  //! k reached the scenario's steps(), or it converged and settled with stop_when_settled.
+  bool step();
+  //! Steps to the end; returns the trajectory.
+  const Trajectory& run();
+  bool finished() const;
+  const Trajectory& trajectory() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+//! max over pairs |(x_i - d_i) - (x_j - d_j)| [m]: the formation error (0 = formation reached).
+double formation_error(std::span<const Eigen::Vector3d> positions, const std::vector<AgentSpec>& agents);
+
+}  // namespace fmpc::sim

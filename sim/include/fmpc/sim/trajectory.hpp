@@ -1,0 +1,37 @@
+// What a run records, step by step and quadcopter by quadcopter: the input of the metrics and of
+// trajectory.csv. The simulator fills it; the DDS runtime fills one from its logs to reuse both.
+#pragma once
+
+#include <fmpc/mpc/controller.hpp>
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <vector>
+
+namespace fmpc::sim {
+
+//! A quadcopter's outcome at one step: the controller's StepStatus, or not controlled at all.
+enum class AgentStatus : std::uint8_t { kOptimal, kRelaxed, kFallback, kUncontrolled };
+const char* to_string(AgentStatus);
+AgentStatus agent_status(StepStatus);
+
+struct Trajectory {
+  int agents = 0;                        //!< n
+  std::vector<int> step;                 //!< (steps) control step index k of each record
+  std::vector<double> time;              //!< (steps) t_k [s]
+  std::vector<Eigen::Vector3d> position; //!< (steps x n) x_i(k) [m], record-major
+  std::vector<Eigen::Vector3d> command;  //!< (steps x n) u_i(k) [m/s], computed at step k
+  std::vector<AgentStatus> status;       //!< (steps x n)
+  std::vector<float> solve_us;           //!< (steps x n) controller wall time [us]; 0 if uncontrolled
+  bool stopped_early = false;            //!< the run stopped once converged and settled
+
+  int records() const { return static_cast<int>(time.size()); }
+  const Eigen::Vector3d& x(int r, int i) const { return position[static_cast<size_t>(r) * agents + i]; }
+  const Eigen::Vector3d& u(int r, int i) const { return command[static_cast<size_t>(r) * agents + i]; }
+  AgentStatus s(int r, int i) const { return status[static_cast<size_t>(r) * agents + i]; }
+  float us(int r, int i) const { return solve_us[static_cast<size_t>(r) * agents + i]; }
+  //! Reserves room for `records` records of `n` quadcopters.
+  void reserve(int n, int records);
+};
+
+}  // namespace fmpc::sim

@@ -1,0 +1,149 @@
+#!/usr/bin/python3
+"""The `fmpc` binary as a user sees it: exit codes, messages and outputs of run / validate / plot /
+experiment. Usage: test_cli.py FMPC_BINARY SOURCE_DIR [unittest args]"""
+import csv
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import unittest
+
+FMPC = SOURCE = None
+
+GOOD = """name: cli test
+seed: 1
+dt: 0.1
+duration: 2
+agents:
+  - {position: [0, 0, 1], displacement: [2, 2, 0]}
+  - {position: [2, 2, 1], displacement: [0, 0, 0]}
+graph: complete
+controller:
+  collision: {safety_distance: 0.5}
+  connectivity: {max_distance: 3.0}
+noise: {position_stddev: 0.01}
+"""
+
+
+def run(*args, env=None):
+    e = dict(os.environ)
+    e["FMPC_SOURCE_DIR"] = SOURCE
+    if env:
+        e.update(env)
+    return subprocess.run([FMPC, *args], capture_output=True, text=True, env=e, timeout=600)
+
+
+class Cli(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.TemporaryDirectory(prefix="fmpc_cli_")
+        self.dir = self.tmp.name
+
+    def tearDown(self):
+        self.tmp.cleanup()
+
+    def write(self, name, text):
+        path = os.path.join(self.dir, name)
+        with open(path, "w") as f:
+            f.write(text)
+        return path
+
+    def test_validate_every_shipped_scenario(self):
+        folder = os.path.join(SOURCE, "scenarios")
+        names = sorted(n for n in os.listdir(folder) if n.endswith(".yaml"))
+        self.assertIn("gazebo_column.yaml", names)
+        for n in names:
+            r = run("validate", os.path.join(folder, n))
+            self.assertEqual(r.returncode, 0, n + ": " + r.stderr)
+            self.assertIn("valid", r.stdout)
+
+    def test_bad_input_exit_2_and_nothing_written(self):
+        cases = {
+            "missing.yaml": (GOOD.replace("duration: 2\n", ""), "missing.yaml: duration: required key is missing"),
+            "unknown.yaml": (GOOD.replace("seed: 1", "sead: 1"), "unknown.yaml: unknown key 'sead' (did you mean 'seed'?)"),
+            "type.yaml": (GOOD.replace("dt: 0.1", "dt: [0.1]"), "type.yaml: dt: expected a number, got a list"),
+            "nan.yaml": (GOOD.replace("dt: 0.1", "dt: .nan"), "nan.yaml: dt: .nan is not a number"),
+            "period.yaml": (GOOD.replace("dt: 0.1", "dt: -1"), "period.yaml: dt: -1 must be greater than 0"),
+            "e_le_d.yaml": (GOOD.replace("max_distance: 3.0", "max_distance: 0.4"),
+                            "e_le_d.yaml: controller.connectivity.max_distance: 0.4 must be greater than "
+                            "controller.collision.safety_distance (0.5)"),
+            "hu.yaml": (GOOD.replace("controller:\n", "controller:\n  control_horizon: 16\n"),
+                        "hu.yaml: controller.control_horizon: 16 must not exceed controller.prediction_horizon (15)"),
+            "adj.yaml": (GOOD.replace("graph: complete", "graph: {adjacency: [[0, 1, 1], [1, 0, 1], [1, 1, 0]]}"),
+                         "adj.yaml: graph.adjacency: is 3 x 3 but there are 2 quadcopters"),
+            "edge.yaml": (GOOD.replace("graph: complete", "graph: {edges: [[0, 2]]}"), "edge.yaml: graph.edges[0][1]: 2 must be in [0, 1]"),
+            "tree.yaml": (GOOD.replace("graph: complete", "graph: {adjacency: [[0, 0], [0, 0]]}"),
+                          "tree.yaml: graph: has no spanning tree (Assumption 3)"),
+            "close.yaml": (GOOD.replace("[2, 2, 1], displacement", "[0.2, 0.2, 1], displacement"),
+                           "close.yaml: agents[1].position: starts 0.2828 m from quadcopter 0"),
+            "inside.yaml": (GOOD + "obstacles: [{type: sphere, center: [0, 0, 1], radius: 0.3}]\n",
+                            "inside.yaml: agents[0].position: starts inside obstacles[0]"),
+            "empty.yaml": ("", "empty.yaml: the file is empty"),
+            "notyaml.yaml": ("{{{ :: ]]\n", "notyaml.yaml: line 1, column"),
+        }
+        for name, (text, expected) in cases.items():
+            path = self.write(name, text)
+            out = os.path.join(self.dir, "out_" + name)
+            r = run("run", path, "--out", out)
+            self.assertEqual(r.returncode, 2, name + ": " + r.stderr)
+            self.assertIn(expected, r.stderr, name)
+            self.assertFalse(os.path.exists(out), name + ": the output folder must not be created")
+            r = run("validate", path)
+            self.assertEqual(r.returncode, 2, name)
+            self.assertIn(expected, r.stderr, name)
+        r = run("run", os.path.join(self.dir, "does_not_exist.yaml"))
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("cannot be opened", r.stderr)
+        r = run("run", self.write("ok.yaml", GOOD), "--bogus")
+        self.assertEqual(r.returncode, 2)
+
+    def read_rows(self, folder):
+        with open(os.path.join(folder, "trajectory.csv")) as f:
+            return list(csv.reader(f))
+
+    def test_outputs_and_determinism(self):
+        path = self.write("ok.yaml", GOOD)
+        a, b, c = (os.path.join(self.dir, x) for x in "abc")
+        self.assertEqual(run("run", path, "--out", a).returncode, 0)
+        self.assertEqual(run("run", path, "--out", b).returncode, 0)
+        self.assertEqual(run("run", path, "--out", c, "--seed", "7").returncode, 0)
+        ra, rb, rc = self.read_rows(a), self.read_rows(b), self.read_rows(c)
+        self.assertEqual(ra[0], "step,t,agent,x,y,z,ux,uy,uz,status,solve_us".split(","))
+        self.assertEqual(len(ra), 1 + 2 * 21)  # header + 2 quadcopters x steps 0..20
+        self.assertEqual([r[:3] for r in ra[1:3]], [["0", "0.0000", "0"], ["0", "0.0000", "1"]])
+        # Same seed: identical but for the wall-clock column solve_us.
+        self.assertEqual([r[:-1] for r in ra], [r[:-1] for r in rb])
+        self.assertNotEqual([r[:-1] for r in ra], [r[:-1] for r in rc])
+        with open(os.path.join(a, "summary.json")) as f:
+            s = json.load(f)
+        for key in ["success", "converged_step", "final_formation_error", "min_agent_distance", "min_obstacle_clearance",
+                    "max_edge_distance", "collisions", "connectivity_violations", "steps", "solve_us", "statuses"]:
+            self.assertIn(key, s)
+        self.assertEqual(set(s["solve_us"]), {"median", "p99", "max"})
+        self.assertEqual(s["steps"], 21)
+        self.assertIsNone(s["min_obstacle_clearance"])
+        self.assertEqual(sum(s["statuses"].values()), 42)
+        # The resolved scenario written beside it runs to the same trajectory.
+        d = os.path.join(self.dir, "d")
+        self.assertEqual(run("run", os.path.join(a, "scenario.yaml"), "--out", d).returncode, 0)
+        self.assertEqual([r[:-1] for r in ra], [r[:-1] for r in self.read_rows(d)])
+        with open(os.path.join(c, "summary.json")) as f:
+            self.assertEqual(json.load(f)["seed"], 7)
+
+    def test_plot_files(self):
+        out = os.path.join(self.dir, "column")
+        r = run("run", os.path.join(SOURCE, "scenarios", "gazebo_column.yaml"), "--out", out, "--plot")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        for name in ["paths_xy.png", "paths_3d.png", "distances.png", "controls.png", "consensus.png"]:
+            p = os.path.join(out, name)
+            self.assertTrue(os.path.isfile(p), name)
+            with open(p, "rb") as f:
+                self.assertEqual(f.read(8), b"\x89PNG\r\n\x1a\n", name)
+            self.assertGreater(os.path.getsize(p), 10000, name)
+        r = run("plot", os.path.join(self.dir, "nothing_here"))
+        self.assertEqual(r.returncode, 2)
+
+
+if __name__ == "__main__":
+    FMPC, SOURCE = sys.argv[1], sys.argv[2]
+    unittest.main(argv=[sys.argv[0]] + sys.argv[3:], verbosity=2)
