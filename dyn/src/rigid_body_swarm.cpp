@@ -1,0 +1,253 @@
+#include "fmpc/dyn/rigid_body_swarm.hpp"
+
+#include "fmpc/dyn/mujoco_error.hpp"
+
+#include <mujoco/mujoco.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace fmpc::dyn {
+namespace {
+
+int steps_in(double period, double dt) {
+  const double k = std::round(period / dt);
+  if (!(k >= 1.0) || std::abs(period - k * dt) > 1e-9 * period || k > 1e9) return -1;
+  return static_cast<int>(k);
+}
+
+int name_id(const mjModel* m, int type, const std::string& name) {
+  const int id = mj_name2id(m, type, name.c_str());
+  if (id < 0) throw MujocoError("model has no element named " + name);
+  return id;
+}
+
+const SwarmSettings& checked(const SwarmSettings& settings, int count) {
+  if (count <= 0) throw std::invalid_argument("RigidBodySwarm: count " + std::to_string(count) + " must be positive");
+  settings.validate();
+  return settings;
+}
+
+}  // namespace
+
+const char* to_string(StepStatus status) {
+  switch (status) {
+    case StepStatus::kOk: return "ok";
+    case StepStatus::kInvalidPeriod: return "invalid_period";
+    case StepStatus::kInvalidCommand: return "invalid_command";
+    case StepStatus::kDiverged: return "diverged";
+    case StepStatus::kPhysicsError: return "physics_error";
+  }
+  return "unknown";
+}
+
+RigidBodySwarm::RigidBodySwarm(int count, const SwarmSettings& settings)
+    : count_(count),
+      settings_(checked(settings, count)),
+      mujoco_(swarm_mjcf(settings.vehicle, count, settings.physics_dt, settings.rk4)) {
+  control_every_ = steps_in(settings.control_dt, settings.physics_dt);
+  reference_every_ = steps_in(settings.reference_period, settings.physics_dt);
+  const mjModel* m = mujoco_.model();
+  const int offset = m->nu - m->na;  // stateful actuators come last; all of ours are stateful
+  for (int i = 0; i < count; ++i) {
+    const std::string q = "quad" + std::to_string(i);
+    controllers_.emplace_back(settings.vehicle, settings.gains, settings.control_dt);
+    body_id_.push_back(name_id(m, mjOBJ_BODY, q));
+    const int joint = name_id(m, mjOBJ_JOINT, q + "_joint");
+    qpos_adr_.push_back(m->jnt_qposadr[joint]);
+    qvel_adr_.push_back(m->jnt_dofadr[joint]);
+    const int actuator = name_id(m, mjOBJ_ACTUATOR, q + "_rotor0");
+    ctrl_adr_.push_back(actuator);
+    act_adr_.push_back(actuator - offset);
+  }
+  hold_.assign(static_cast<std::size_t>(count), false);
+  positions_.setZero(3, count);
+  velocities_.setZero(3, count);
+  position_refs_.setZero(3, count);
+  hold_positions_.setZero(3, count);
+  commands_.setZero(3, count);
+  attitudes_.setZero(4, count);
+  rotor_thrusts_.setZero(4, count);
+  Eigen::Matrix3Xd start(3, count);
+  for (int i = 0; i < count; ++i) start.col(i) = Eigen::Vector3d(1.0 * i, 0.0, 1.0);
+  reset(start);
+}
+
+RigidBodySwarm::~RigidBodySwarm() = default;
+
+void RigidBodySwarm::reset(const Eigen::Matrix3Xd& positions) {
+  Eigen::Matrix4Xd level = Eigen::Matrix4Xd::Zero(4, count_);
+  level.row(0).setOnes();
+  reset(positions, level);
+}
+
+void RigidBodySwarm::reset(const Eigen::Matrix3Xd& positions, const Eigen::Matrix4Xd& attitudes) {
+  if (positions.cols() != count_ || !positions.allFinite())
+    throw std::invalid_argument("RigidBodySwarm::reset: positions must be finite, 3 x " + std::to_string(count_));
+  if (attitudes.cols() != count_ || !attitudes.allFinite() || (attitudes.colwise().norm().array() < 0.5).any())
+    throw std::invalid_argument("RigidBodySwarm::reset: attitudes must be finite unit quaternions, 4 x " +
+                                std::to_string(count_));
+  const mjModel* m = mujoco_.model();
+  mjData* d = mujoco_.data();
+  mj_resetData(m, d);
+  const double hover = settings_.vehicle.hover_thrust();
+  for (int i = 0; i < count_; ++i) {
+    double* q = d->qpos + qpos_adr_[static_cast<std::size_t>(i)];
+    q[0] = positions(0, i), q[1] = positions(1, i), q[2] = positions(2, i);
+    const Eigen::Vector4d a = attitudes.col(i).normalized();
+    q[3] = a[0], q[4] = a[1], q[5] = a[2], q[6] = a[3];
+    for (int r = 0; r < 4; ++r) {
+      d->act[act_adr_[static_cast<std::size_t>(i)] + r] = hover;
+      d->ctrl[ctrl_adr_[static_cast<std::size_t>(i)] + r] = hover;
+    }
+    controllers_[static_cast<std::size_t>(i)].reset();
+  }
+  mujoco_.forward();
+  step_ = 0;
+  time_ = 0.0;
+  hold_.assign(hold_.size(), false);
+  position_refs_ = positions;
+  hold_positions_ = positions;
+  commands_.setZero();
+  gust_.setZero();
+  rng_.seed(settings_.disturbances.seed);
+  normal_.reset();
+  read_state();
+}
+
+void RigidBodySwarm::set_hold(int i, bool hold) {
+  if (i < 0 || i >= count_) return;
+  hold_[static_cast<std::size_t>(i)] = hold;
+  hold_positions_.col(i) = positions_.col(i);
+  position_refs_.col(i) = positions_.col(i);
+}
+
+void RigidBodySwarm::read_state() {
+  const mjData* d = mujoco_.data();
+  for (int i = 0; i < count_; ++i) {
+    const double* q = d->qpos + qpos_adr_[static_cast<std::size_t>(i)];
+    const double* v = d->qvel + qvel_adr_[static_cast<std::size_t>(i)];
+    positions_.col(i) = Eigen::Vector3d(q[0], q[1], q[2]);
+    attitudes_.col(i) = Eigen::Vector4d(q[3], q[4], q[5], q[6]);
+    velocities_.col(i) = Eigen::Vector3d(v[0], v[1], v[2]);
+    for (int r = 0; r < 4; ++r) rotor_thrusts_(r, i) = d->act[act_adr_[static_cast<std::size_t>(i)] + r];
+  }
+}
+
+void RigidBodySwarm::apply_drag() {
+  // Drag on the relative air velocity: F = -(c_lin + c_quad |v - w|) (v - w), at the centre of mass.
+  mjData* d = mujoco_.data();
+  const Eigen::Vector3d air = settings_.disturbances.wind + gust_;
+  const double c1 = settings_.vehicle.linear_drag, c2 = settings_.vehicle.quadratic_drag;
+  for (int i = 0; i < count_; ++i) {
+    const double* v = d->qvel + qvel_adr_[static_cast<std::size_t>(i)];
+    const Eigen::Vector3d rel = Eigen::Vector3d(v[0], v[1], v[2]) - air;
+    const Eigen::Vector3d f = -(c1 + c2 * rel.norm()) * rel;
+    double* x = d->xfrc_applied + 6 * body_id_[static_cast<std::size_t>(i)];
+    x[0] = f.x(), x[1] = f.y(), x[2] = f.z(), x[3] = x[4] = x[5] = 0.0;
+  }
+}
+
+void RigidBodySwarm::control_update() {
+  mjData* d = mujoco_.data();
+  const Disturbances& dist = settings_.disturbances;
+  const double dt = settings_.control_dt;
+  // Gusts: first-order Gauss-Markov (Ornstein-Uhlenbeck) per axis, exact discretisation.
+  if (dist.gust_stddev > 0.0) {
+    const double a = std::exp(-dt / dist.gust_time_constant);
+    const double b = dist.gust_stddev * std::sqrt(1.0 - a * a);
+    for (int k = 0; k < 3; ++k) gust_[k] = a * gust_[k] + b * normal_(rng_);
+  }
+  for (int i = 0; i < count_; ++i) {
+    const auto iu = static_cast<std::size_t>(i);
+    const double* q = d->qpos + qpos_adr_[iu];
+    const double* v = d->qvel + qvel_adr_[iu];
+    VehicleState seen;
+    Eigen::Quaterniond quat(q[3], q[4], q[5], q[6]);
+    quat.normalize();
+    seen.position = Eigen::Vector3d(q[0], q[1], q[2]);
+    seen.velocity = Eigen::Vector3d(v[0], v[1], v[2]);
+    seen.body_rate = Eigen::Vector3d(v[3], v[4], v[5]);  // free joint: angular velocity in the body frame
+    if (dist.position_noise > 0.0)
+      for (int k = 0; k < 3; ++k) seen.position[k] += dist.position_noise * normal_(rng_);
+    if (dist.velocity_noise > 0.0)
+      for (int k = 0; k < 3; ++k) seen.velocity[k] += dist.velocity_noise * normal_(rng_);
+    if (dist.attitude_noise > 0.0) {
+      Eigen::Vector3d rv;
+      for (int k = 0; k < 3; ++k) rv[k] = dist.attitude_noise * normal_(rng_);
+      const double angle = rv.norm();
+      if (angle > 0.0) quat = quat * Eigen::Quaterniond(Eigen::AngleAxisd(angle, rv / angle));
+    }
+    seen.rotation = quat.toRotationMatrix();
+
+    LowLevelController& c = controllers_[iu];
+    Eigen::Vector3d v_sp;
+    if (hold_[iu]) {
+      v_sp = c.position_loop(seen, hold_positions_.col(i), Eigen::Vector3d::Zero());
+    } else if (settings_.feed == FeedMode::kPosition) {
+      const Eigen::Vector3d ff = settings_.position_feedforward ? Eigen::Vector3d(commands_.col(i)) : Eigen::Vector3d::Zero();
+      v_sp = c.position_loop(seen, position_refs_.col(i), ff);
+    } else {
+      v_sp = commands_.col(i);
+    }
+    const LowLevelOutput out = c.update(seen, v_sp, 0.0);
+    if (out.saturated) ++saturated_;
+    for (int r = 0; r < 4; ++r) d->ctrl[ctrl_adr_[iu] + r] = out.rotor_thrusts[r];
+  }
+}
+
+StepResult RigidBodySwarm::advance(const Eigen::Ref<const Eigen::Matrix3Xd>& velocity_commands, double period) {
+  StepResult result;
+  const int steps = steps_in(period, settings_.physics_dt);
+  if (steps < 0) {
+    result.status = StepStatus::kInvalidPeriod;
+    return result;
+  }
+  if (velocity_commands.cols() != count_) {
+    result.status = StepStatus::kInvalidCommand;
+    return result;
+  }
+  for (int i = 0; i < count_; ++i)
+    for (int k = 0; k < 3; ++k) {
+      const double u = velocity_commands(k, i);
+      if (std::isfinite(u)) {
+        commands_(k, i) = u;
+      } else {
+        commands_(k, i) = 0.0;
+        ++result.nonfinite_commands;
+      }
+    }
+  const mjModel* m = mujoco_.model();
+  mjData* d = mujoco_.data();
+  saturated_ = 0;
+  const int bad_before = d->warning[mjWARN_BADQACC].number + d->warning[mjWARN_BADQPOS].number +
+                         d->warning[mjWARN_BADQVEL].number + d->warning[mjWARN_BADCTRL].number;
+  try {
+    for (int s = 0; s < steps; ++s) {
+      if (settings_.feed == FeedMode::kPosition && step_ % reference_every_ == 0)
+        position_refs_ += settings_.reference_period * commands_;  // Euler at T_r (Sec. 4.2)
+      if (step_ % control_every_ == 0) control_update();
+      apply_drag();
+      mj_step(m, d);
+      ++step_;
+    }
+  } catch (...) {
+    result.status = StepStatus::kPhysicsError;
+  }
+  time_ = static_cast<double>(step_) * settings_.physics_dt;
+  const int bad_after = d->warning[mjWARN_BADQACC].number + d->warning[mjWARN_BADQPOS].number +
+                        d->warning[mjWARN_BADQVEL].number + d->warning[mjWARN_BADCTRL].number;
+  if (result.status == StepStatus::kOk && bad_after != bad_before) result.status = StepStatus::kDiverged;
+  read_state();
+  if (!positions_.allFinite() || !attitudes_.allFinite()) {
+    result.status = StepStatus::kPhysicsError;
+    positions_ = positions_.unaryExpr([](double x) { return std::isfinite(x) ? x : 0.0; });
+    attitudes_ = attitudes_.unaryExpr([](double x) { return std::isfinite(x) ? x : 0.0; });
+  }
+  result.saturated_updates = saturated_;
+  return result;
+}
+
+}  // namespace fmpc::dyn
