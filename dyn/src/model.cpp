@@ -12,11 +12,20 @@ namespace fmpc::dyn {
 namespace {
 
 // One colour per vehicle (cycled), as the paper's figures distinguish quadcopters by colour.
-constexpr std::array<const char*, 8> kPalette = {
-    "0.12 0.47 0.71 1", "1.0 0.50 0.05 1", "0.17 0.63 0.17 1", "0.58 0.40 0.74 1",
-    "0.84 0.15 0.16 1", "0.55 0.34 0.29 1", "0.89 0.47 0.76 1", "0.09 0.75 0.81 1"};
+constexpr std::array<std::array<float, 4>, 8> kPalette = {{{0.12f, 0.47f, 0.71f, 1.0f},
+                                                          {1.0f, 0.50f, 0.05f, 1.0f},
+                                                          {0.17f, 0.63f, 0.17f, 1.0f},
+                                                          {0.58f, 0.40f, 0.74f, 1.0f},
+                                                          {0.84f, 0.15f, 0.16f, 1.0f},
+                                                          {0.55f, 0.34f, 0.29f, 1.0f},
+                                                          {0.89f, 0.47f, 0.76f, 1.0f},
+                                                          {0.09f, 0.75f, 0.81f, 1.0f}}};
 
 }  // namespace
+
+std::array<float, 4> vehicle_colour(int i) {
+  return kPalette[static_cast<std::size_t>(i < 0 ? 0 : i) % kPalette.size()];
+}
 
 std::string swarm_mjcf(const VehicleParams& v, int count, double physics_dt, bool rk4) {
   std::ostringstream x;
@@ -41,7 +50,10 @@ std::string swarm_mjcf(const VehicleParams& v, int count, double physics_dt, boo
     << "    <light name=\"sun\" directional=\"true\" pos=\"0 0 20\" dir=\"0.2 0.3 -1\" diffuse=\".8 .8 .8\" castshadow=\"true\"/>\n"
     << "    <geom name=\"floor\" type=\"plane\" size=\"0 0 0.05\" material=\"floor\" contype=\"0\" conaffinity=\"0\"/>\n";
   for (int i = 0; i < count; ++i) {
-    const char* rgba = kPalette[static_cast<std::size_t>(i) % kPalette.size()];
+    const std::array<float, 4> colour = vehicle_colour(i);
+    std::ostringstream rgba_text;
+    rgba_text << colour[0] << ' ' << colour[1] << ' ' << colour[2] << ' ' << colour[3];
+    const std::string rgba = rgba_text.str();
     x << "    <body name=\"quad" << i << "\" pos=\"" << 1.0 * i << " 0 1\">\n"
       << "      <freejoint name=\"quad" << i << "_joint\"/>\n"
       // Explicit principal inertia about the centre of mass: MuJoCo keeps these axes.
@@ -72,7 +84,7 @@ std::string swarm_mjcf(const VehicleParams& v, int count, double physics_dt, boo
   return x.str();
 }
 
-MujocoModel::MujocoModel(const std::string& mjcf_text) {
+MujocoModel::MujocoModel(const std::string& mjcf_text, int data_count) {
   install_error_handlers();
   mjVFS vfs;
   mj_defaultVFS(&vfs);
@@ -91,21 +103,27 @@ MujocoModel::MujocoModel(const std::string& mjcf_text) {
   mj_deleteVFS(&vfs);
   if (model_ == nullptr) throw MujocoError(std::string("MuJoCo could not load the model: ") + error);
   try {
-    data_ = mj_makeData(model_);
-    if (data_ == nullptr) throw MujocoError("MuJoCo: mj_makeData failed");
-    forward();
+    for (int i = 0; i < data_count; ++i) {
+      mjData* d = mj_makeData(model_);
+      if (d == nullptr) throw MujocoError("MuJoCo: mj_makeData failed");
+      data_.push_back(d);
+      forward(i);
+    }
   } catch (...) {
-    if (data_ != nullptr) mj_deleteData(data_);
-    mj_deleteModel(model_);
+    release();
     throw;
   }
 }
 
-MujocoModel::~MujocoModel() {
-  if (data_ != nullptr) mj_deleteData(data_);
+void MujocoModel::release() {
+  for (mjData* d : data_) mj_deleteData(d);
+  data_.clear();
   if (model_ != nullptr) mj_deleteModel(model_);
+  model_ = nullptr;
 }
 
-void MujocoModel::forward() { mj_forward(model_, data_); }
+MujocoModel::~MujocoModel() { release(); }
+
+void MujocoModel::forward(int i) { mj_forward(model_, data(i)); }
 
 }  // namespace fmpc::dyn

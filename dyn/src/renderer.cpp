@@ -112,13 +112,23 @@ const std::vector<unsigned char>& Renderer::render() {
   Impl& r = *impl_;
   eglMakeCurrent(r.display, EGL_NO_SURFACE, EGL_NO_SURFACE, r.context);
   const mjModel* m = swarm_.mujoco().model();
-  mjData* d = swarm_.mujoco().data();
   r.camera.type = mjCAMERA_FREE;
   for (int k = 0; k < 3; ++k) r.camera.lookat[k] = camera_.lookat[k];
   r.camera.distance = camera_.distance;
   r.camera.azimuth = camera_.azimuth;
   r.camera.elevation = camera_.elevation;
-  mjv_updateScene(m, d, &r.option, nullptr, &r.camera, mjCAT_ALL, &r.scene);
+  // Vehicle 0 with the static world, then the moving geoms of every other vehicle's data,
+  // recoloured so each vehicle keeps its own colour.
+  mjv_updateScene(m, swarm_.mujoco().data(0), &r.option, nullptr, &r.camera, mjCAT_ALL, &r.scene);
+  const int hull = mj_name2id(m, mjOBJ_GEOM, "quad0_hull");
+  for (int i = 1; i < swarm_.mujoco().data_count(); ++i) {
+    const int first = r.scene.ngeom;
+    mjv_addGeoms(m, swarm_.mujoco().data(i), &r.option, nullptr, mjCAT_DYNAMIC, &r.scene);
+    const Rgba c = vehicle_colour(i);
+    for (int g = first; g < r.scene.ngeom; ++g)
+      if (r.scene.geoms[g].objtype == mjOBJ_GEOM && r.scene.geoms[g].objid == hull)
+        for (int k = 0; k < 4; ++k) r.scene.geoms[g].rgba[k] = c[static_cast<std::size_t>(k)];
+  }
   for (const mjvGeom& g : r.extra) {
     if (r.scene.ngeom >= r.scene.maxgeom) break;
     r.scene.geoms[r.scene.ngeom++] = g;

@@ -46,22 +46,20 @@ const char* to_string(StepStatus status) {
 RigidBodySwarm::RigidBodySwarm(int count, const SwarmSettings& settings)
     : count_(count),
       settings_(checked(settings, count)),
-      mujoco_(swarm_mjcf(settings.vehicle, count, settings.physics_dt, settings.rk4)) {
+      // One single-vehicle model, one mjData per vehicle: the vehicles do not touch (no contacts),
+      // and MuJoCo 2.2.2's dense actuator moment (nu x nv) would make one N-vehicle model O(N^2).
+      mujoco_(swarm_mjcf(settings.vehicle, 1, settings.physics_dt, settings.rk4), count) {
   control_every_ = steps_in(settings.control_dt, settings.physics_dt);
   reference_every_ = steps_in(settings.reference_period, settings.physics_dt);
   const mjModel* m = mujoco_.model();
   const int offset = m->nu - m->na;  // stateful actuators come last; all of ours are stateful
-  for (int i = 0; i < count; ++i) {
-    const std::string q = "quad" + std::to_string(i);
-    controllers_.emplace_back(settings.vehicle, settings.gains, settings.control_dt);
-    body_id_.push_back(name_id(m, mjOBJ_BODY, q));
-    const int joint = name_id(m, mjOBJ_JOINT, q + "_joint");
-    qpos_adr_.push_back(m->jnt_qposadr[joint]);
-    qvel_adr_.push_back(m->jnt_dofadr[joint]);
-    const int actuator = name_id(m, mjOBJ_ACTUATOR, q + "_rotor0");
-    ctrl_adr_.push_back(actuator);
-    act_adr_.push_back(actuator - offset);
-  }
+  body_id_ = name_id(m, mjOBJ_BODY, "quad0");
+  const int joint = name_id(m, mjOBJ_JOINT, "quad0_joint");
+  qpos_adr_ = m->jnt_qposadr[joint];
+  qvel_adr_ = m->jnt_dofadr[joint];
+  ctrl_adr_ = name_id(m, mjOBJ_ACTUATOR, "quad0_rotor0");
+  act_adr_ = ctrl_adr_ - offset;
+  for (int i = 0; i < count; ++i) controllers_.emplace_back(settings.vehicle, settings.gains, settings.control_dt);
   hold_.assign(static_cast<std::size_t>(count), false);
   positions_.setZero(3, count);
   velocities_.setZero(3, count);
@@ -90,21 +88,21 @@ void RigidBodySwarm::reset(const Eigen::Matrix3Xd& positions, const Eigen::Matri
     throw std::invalid_argument("RigidBodySwarm::reset: attitudes must be finite unit quaternions, 4 x " +
                                 std::to_string(count_));
   const mjModel* m = mujoco_.model();
-  mjData* d = mujoco_.data();
-  mj_resetData(m, d);
   const double hover = settings_.vehicle.hover_thrust();
   for (int i = 0; i < count_; ++i) {
-    double* q = d->qpos + qpos_adr_[static_cast<std::size_t>(i)];
+    mjData* d = mujoco_.data(i);
+    mj_resetData(m, d);
+    double* q = d->qpos + qpos_adr_;
     q[0] = positions(0, i), q[1] = positions(1, i), q[2] = positions(2, i);
     const Eigen::Vector4d a = attitudes.col(i).normalized();
     q[3] = a[0], q[4] = a[1], q[5] = a[2], q[6] = a[3];
     for (int r = 0; r < 4; ++r) {
-      d->act[act_adr_[static_cast<std::size_t>(i)] + r] = hover;
-      d->ctrl[ctrl_adr_[static_cast<std::size_t>(i)] + r] = hover;
+      d->act[act_adr_ + r] = hover;
+      d->ctrl[ctrl_adr_ + r] = hover;
     }
     controllers_[static_cast<std::size_t>(i)].reset();
+    mujoco_.forward(i);
   }
-  mujoco_.forward();
   step_ = 0;
   time_ = 0.0;
   hold_.assign(hold_.size(), false);
@@ -125,33 +123,42 @@ void RigidBodySwarm::set_hold(int i, bool hold) {
 }
 
 void RigidBodySwarm::read_state() {
-  const mjData* d = mujoco_.data();
   for (int i = 0; i < count_; ++i) {
-    const double* q = d->qpos + qpos_adr_[static_cast<std::size_t>(i)];
-    const double* v = d->qvel + qvel_adr_[static_cast<std::size_t>(i)];
+    const mjData* d = mujoco_.data(i);
+    const double* q = d->qpos + qpos_adr_;
+    const double* v = d->qvel + qvel_adr_;
     positions_.col(i) = Eigen::Vector3d(q[0], q[1], q[2]);
     attitudes_.col(i) = Eigen::Vector4d(q[3], q[4], q[5], q[6]);
     velocities_.col(i) = Eigen::Vector3d(v[0], v[1], v[2]);
-    for (int r = 0; r < 4; ++r) rotor_thrusts_(r, i) = d->act[act_adr_[static_cast<std::size_t>(i)] + r];
+    for (int r = 0; r < 4; ++r) rotor_thrusts_(r, i) = d->act[act_adr_ + r];
   }
+}
+
+long RigidBodySwarm::bad_state_warnings() const {
+  long n = 0;
+  for (int i = 0; i < count_; ++i) {
+    const mjData* d = mujoco_.data(i);
+    n += d->warning[mjWARN_BADQACC].number + d->warning[mjWARN_BADQPOS].number +
+         d->warning[mjWARN_BADQVEL].number + d->warning[mjWARN_BADCTRL].number;
+  }
+  return n;
 }
 
 void RigidBodySwarm::apply_drag() {
   // Drag on the relative air velocity: F = -(c_lin + c_quad |v - w|) (v - w), at the centre of mass.
-  mjData* d = mujoco_.data();
   const Eigen::Vector3d air = settings_.disturbances.wind + gust_;
   const double c1 = settings_.vehicle.linear_drag, c2 = settings_.vehicle.quadratic_drag;
   for (int i = 0; i < count_; ++i) {
-    const double* v = d->qvel + qvel_adr_[static_cast<std::size_t>(i)];
+    mjData* d = mujoco_.data(i);
+    const double* v = d->qvel + qvel_adr_;
     const Eigen::Vector3d rel = Eigen::Vector3d(v[0], v[1], v[2]) - air;
     const Eigen::Vector3d f = -(c1 + c2 * rel.norm()) * rel;
-    double* x = d->xfrc_applied + 6 * body_id_[static_cast<std::size_t>(i)];
+    double* x = d->xfrc_applied + 6 * body_id_;
     x[0] = f.x(), x[1] = f.y(), x[2] = f.z(), x[3] = x[4] = x[5] = 0.0;
   }
 }
 
 void RigidBodySwarm::control_update() {
-  mjData* d = mujoco_.data();
   const Disturbances& dist = settings_.disturbances;
   const double dt = settings_.control_dt;
   // Gusts: first-order Gauss-Markov (Ornstein-Uhlenbeck) per axis, exact discretisation.
@@ -162,8 +169,9 @@ void RigidBodySwarm::control_update() {
   }
   for (int i = 0; i < count_; ++i) {
     const auto iu = static_cast<std::size_t>(i);
-    const double* q = d->qpos + qpos_adr_[iu];
-    const double* v = d->qvel + qvel_adr_[iu];
+    mjData* d = mujoco_.data(i);
+    const double* q = d->qpos + qpos_adr_;
+    const double* v = d->qvel + qvel_adr_;
     VehicleState seen;
     Eigen::Quaterniond quat(q[3], q[4], q[5], q[6]);
     quat.normalize();
@@ -194,7 +202,7 @@ void RigidBodySwarm::control_update() {
     }
     const LowLevelOutput out = c.update(seen, v_sp, 0.0);
     if (out.saturated) ++saturated_;
-    for (int r = 0; r < 4; ++r) d->ctrl[ctrl_adr_[iu] + r] = out.rotor_thrusts[r];
+    for (int r = 0; r < 4; ++r) d->ctrl[ctrl_adr_ + r] = out.rotor_thrusts[r];
   }
 }
 
@@ -220,26 +228,22 @@ StepResult RigidBodySwarm::advance(const Eigen::Ref<const Eigen::Matrix3Xd>& vel
       }
     }
   const mjModel* m = mujoco_.model();
-  mjData* d = mujoco_.data();
   saturated_ = 0;
-  const int bad_before = d->warning[mjWARN_BADQACC].number + d->warning[mjWARN_BADQPOS].number +
-                         d->warning[mjWARN_BADQVEL].number + d->warning[mjWARN_BADCTRL].number;
+  const long bad_before = bad_state_warnings();
   try {
     for (int s = 0; s < steps; ++s) {
       if (settings_.feed == FeedMode::kPosition && step_ % reference_every_ == 0)
         position_refs_ += settings_.reference_period * commands_;  // Euler at T_r (Sec. 4.2)
       if (step_ % control_every_ == 0) control_update();
       apply_drag();
-      mj_step(m, d);
+      for (int i = 0; i < count_; ++i) mj_step(m, mujoco_.data(i));
       ++step_;
     }
   } catch (...) {
     result.status = StepStatus::kPhysicsError;
   }
   time_ = static_cast<double>(step_) * settings_.physics_dt;
-  const int bad_after = d->warning[mjWARN_BADQACC].number + d->warning[mjWARN_BADQPOS].number +
-                        d->warning[mjWARN_BADQVEL].number + d->warning[mjWARN_BADCTRL].number;
-  if (result.status == StepStatus::kOk && bad_after != bad_before) result.status = StepStatus::kDiverged;
+  if (result.status == StepStatus::kOk && bad_state_warnings() != bad_before) result.status = StepStatus::kDiverged;
   read_state();
   if (!positions_.allFinite() || !attitudes_.allFinite()) {
     result.status = StepStatus::kPhysicsError;

@@ -1,6 +1,7 @@
-// N rigid-body quadcopters in one MuJoCo model, each flown by its own LowLevelController.
-// Model apart from data: the mjModel is fixed at construction; reset() and advance() write
-// only the mjData, the controllers and the output buffers. The constructor allocates and may
+// N rigid-body quadcopters, each flown by its own LowLevelController. Model apart from data:
+// one single-vehicle mjModel, fixed at construction, shared by N mjData (one per vehicle; the
+// vehicles interact only through the formation controller, never through contacts); reset()
+// and advance() write only the data, the controllers and the output buffers. The constructor allocates and may
 // throw (std::invalid_argument for bad settings, MujocoError for MuJoCo); advance() does
 // neither and always returns a status.
 //
@@ -73,6 +74,7 @@ class RigidBodySwarm {
   void read_state();
   void control_update();
   void apply_drag();
+  long bad_state_warnings() const;
 
   int count_;
   SwarmSettings settings_;
@@ -82,7 +84,7 @@ class RigidBodySwarm {
   int reference_every_ = 1;  //!< physics steps per T_r
   long step_ = 0;            //!< physics steps since reset
   double time_ = 0.0;
-  std::vector<int> body_id_, qpos_adr_, qvel_adr_, act_adr_, ctrl_adr_;  //!< per vehicle (N)
+  int body_id_ = 0, qpos_adr_ = 0, qvel_adr_ = 0, act_adr_ = 0, ctrl_adr_ = 0;  //!< in each data
   std::vector<bool> hold_;
   Eigen::Matrix3Xd positions_, velocities_, position_refs_, hold_positions_, commands_;
   Eigen::Matrix4Xd attitudes_, rotor_thrusts_;
