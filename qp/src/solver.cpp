@@ -1,6 +1,20 @@
-// STUB: replaced by the dual active-set implementation (issue 2, qp helper).
+// Dual active-set QP solver (Goldfarb & Idnani 1983). See solver.hpp for the problem and method.
+//
+// Internally every constraint is written in the paper's form n'x >= c:
+//   row j of A      (id j,         0 <= j < m):  n = -a_j,  c = -b_j
+//   lower bound i   (id m + i,     0 <= i < n):  n =  e_i,  c =  lb_i
+//   upper bound i   (id m + n + i, 0 <= i < n):  n = -e_i,  c = -ub_i
+// and the multipliers u of the active ones satisfy H x + f = N u, u >= 0.
 #include <fmpc/qp/solver.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <vector>
+
 namespace fmpc::qp {
+
 const char* to_string(Status s) {
   switch (s) {
     case Status::kOptimal: return "optimal";
@@ -11,4 +25,598 @@ const char* to_string(Status s) {
   }
   return "unknown";
 }
+
+void Settings::validate() const {
+  if (max_iterations < 0)
+    throw std::invalid_argument("qp settings: max_iterations " + std::to_string(max_iterations) +
+                                " should be >= 0 (0 means automatic)");
+  if (!(std::isfinite(tolerance) && tolerance > 0.0 && tolerance < 1e-2))
+    throw std::invalid_argument("qp settings: tolerance " + std::to_string(tolerance) +
+                                " should be in (0, 1e-2)");
+}
+
+namespace {
+using Eigen::MatrixXd;
+using Eigen::VectorXd;
+using MatRef = Eigen::Ref<const MatrixXd>;
+using VecRef = Eigen::Ref<const VectorXd>;
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+//! A new normal n is linearly dependent on the active ones if ||J2'n|| <= kDependent ||J'n||.
+constexpr double kDependent = 1e-12;
+//! A Cholesky pivot must exceed kPivot times its diagonal entry of H (else: not PD).
+constexpr double kPivot = 1e-13;
+//! |H - H'| <= kSymmetry max|H| entrywise, else invalid input.
+constexpr double kSymmetry = 1e-8;
+
+//! Givens rotation (c, s) with c a + s b = h, -s a + c b = 0.
+inline void givens(double a, double b, double& c, double& s) {
+  const double h = std::sqrt(a * a + b * b);
+  c = a / h;
+  s = b / h;
+}
+//! Applies the rotation to the column pair (u, v): u' = c u + s v, v' = -s u + c v.
+inline void rotate(double* u, double* v, int len, double c, double s) {
+  for (int i = 0; i < len; ++i) {
+    const double ui = u[i], vi = v[i];
+    u[i] = c * ui + s * vi;
+    v[i] = -s * ui + c * vi;
+  }
+}
+}  // namespace
+
+struct Solver::Impl {
+  int max_n, max_m;
+  Settings settings;
+
+  // The prepared Hessian: H = L L' (n x n), J0 = L^-T (upper triangular). n = 0: none.
+  int n = 0;
+  MatrixXd L;   // (max_n x max_n)
+  MatrixXd J0;  // (max_n x max_n)
+
+  // Working factorisation: J = L^-T Q (n x n), R (q x q upper triangular), q active constraints.
+  MatrixXd J, R;  // (max_n x max_n)
+  bool j_current = false;  // J holds a copy of J0 or its updates in this solve
+  int q = 0;
+  std::vector<int> act;          // (max_n) active ids, internal numbering
+  std::vector<char> is_active;   // (max_m + 2 max_n)
+  VectorXd u;                    // (max_n + 1) multipliers of the active set
+  VectorXd x, x0, d, z, r, tmp;  // (max_n)
+  VectorXd s;                    // (max_m) A x
+  VectorXd rownorm;              // (max_m) ||a_j||, < 0 until computed in this solve
+
+  // The problem of the current solve (valid inside solve_prepared only).
+  int m = 0;
+  const VecRef* f_ = nullptr;
+  const VecRef* lb_ = nullptr;
+  const VecRef* ub_ = nullptr;
+  const MatRef* A_ = nullptr;
+  const VecRef* b_ = nullptr;
+
+  // Outputs.
+  Status status = Status::kInvalidInput;
+  VectorXd x_out, bound_mult;
+  mutable VectorXd cons_mult;
+  mutable bool cons_mult_current = false;
+  double obj = 0.0;
+  int iterations = 0;
+  int out_m = 0;
+  std::vector<ActiveConstraint> active_out;  // (capacity max_n)
+  std::vector<ActiveConstraint> warm;        // (capacity max_n)
+
+  Impl(int nmax, int mmax, Settings st)
+      : max_n(nmax), max_m(mmax), settings(st),
+        L(MatrixXd::Zero(nmax, nmax)), J0(MatrixXd::Zero(nmax, nmax)),
+        J(MatrixXd::Zero(nmax, nmax)), R(MatrixXd::Zero(nmax, nmax)),
+        act(static_cast<size_t>(nmax), 0), is_active(static_cast<size_t>(mmax + 2 * nmax), 0),
+        u(VectorXd::Zero(nmax + 1)), x(VectorXd::Zero(nmax)), x0(VectorXd::Zero(nmax)),
+        d(VectorXd::Zero(nmax)), z(VectorXd::Zero(nmax)), r(VectorXd::Zero(nmax)),
+        tmp(VectorXd::Zero(nmax)), s(VectorXd::Zero(mmax)), rownorm(VectorXd::Zero(mmax)),
+        x_out(VectorXd::Zero(0)), bound_mult(VectorXd::Zero(0)) {
+    active_out.reserve(static_cast<size_t>(nmax));
+    warm.reserve(static_cast<size_t>(nmax));
+  }
+
+  // ---- constraint access (internal >= form) ----
+  double normal_dot(int id, const VectorXd& v) const {
+    if (id < m) return -A_->row(id).dot(v.head(n));
+    if (id < m + n) return v(id - m);
+    return -v(id - m - n);
+  }
+  double rhs(int id) const {
+    if (id < m) return -(*b_)(id);
+    if (id < m + n) return (*lb_)(id - m);
+    return -(*ub_)(id - m - n);
+  }
+  //! d = J' n_id (n).
+  void compute_d(int id) {
+    if (id < m) {
+      tmp.head(n) = -A_->row(id).transpose();
+      d.head(n).noalias() = J.topLeftCorner(n, n).transpose() * tmp.head(n);
+    } else if (id < m + n) {
+      d.head(n) = J.row(id - m).head(n).transpose();
+    } else {
+      d.head(n) = -J.row(id - m - n).head(n).transpose();
+    }
+  }
+  double row_norm(int j) {
+    if (rownorm(j) < 0.0) rownorm(j) = A_->row(j).norm();
+    return rownorm(j);
+  }
+  ActiveConstraint decode(int id) const {
+    if (id < m) return {ActiveConstraint::Kind::kRow, id};
+    if (id < m + n) return {ActiveConstraint::Kind::kLower, id - m};
+    return {ActiveConstraint::Kind::kUpper, id - m - n};
+  }
+  //! Internal id of c, or -1 if out of range for the current problem.
+  int encode(const ActiveConstraint& c) const {
+    switch (c.kind) {
+      case ActiveConstraint::Kind::kRow: return (c.index >= 0 && c.index < m) ? c.index : -1;
+      case ActiveConstraint::Kind::kLower:
+        return (c.index >= 0 && c.index < n && std::isfinite((*lb_)(c.index))) ? m + c.index : -1;
+      case ActiveConstraint::Kind::kUpper:
+        return (c.index >= 0 && c.index < n && std::isfinite((*ub_)(c.index))) ? m + n + c.index : -1;
+    }
+    return -1;
+  }
+
+  void ensure_j() {
+    if (!j_current) {
+      J.topLeftCorner(n, n) = J0.topLeftCorner(n, n);
+      j_current = true;
+    }
+  }
+
+  // ---- factorisation updates ----
+  //! Adds constraint id with multiplier uval, d = J' n_id already computed. Rotates d(q..n-1)
+  //! into d(q) (Givens, bottom up) and J's columns alike; R gains the column d(0..q).
+  //! Returns false (and changes nothing in the active set) if n_id depends on the active normals.
+  bool add(int id, double uval) {
+    const double dnorm = d.head(n).norm();
+    for (int j = n - 1; j > q; --j) {
+      if (d(j) == 0.0) continue;
+      double c, sn;
+      givens(d(j - 1), d(j), c, sn);
+      d(j - 1) = c * d(j - 1) + sn * d(j);
+      d(j) = 0.0;
+      rotate(J.col(j - 1).data(), J.col(j).data(), n, c, sn);
+    }
+    if (!(std::abs(d(q)) > kDependent * dnorm)) return false;
+    R.col(q).head(q + 1) = d.head(q + 1);
+    act[static_cast<size_t>(q)] = id;
+    u(q) = uval;
+    is_active[static_cast<size_t>(id)] = 1;
+    ++q;
+    return true;
+  }
+  //! Removes the active constraint at position k; restores R's triangle by Givens rotations of
+  //! its rows, applied to J's columns alike.
+  void drop(int k) {
+    is_active[static_cast<size_t>(act[static_cast<size_t>(k)])] = 0;
+    for (int j = k; j < q - 1; ++j) {
+      R.col(j).head(j + 2) = R.col(j + 1).head(j + 2);
+      act[static_cast<size_t>(j)] = act[static_cast<size_t>(j + 1)];
+      u(j) = u(j + 1);
+    }
+    --q;
+    for (int j = k; j < q; ++j) {
+      const double a = R(j, j), bb = R(j + 1, j);
+      if (bb == 0.0) continue;
+      double c, sn;
+      givens(a, bb, c, sn);
+      for (int col = j; col < q; ++col) {
+        const double r0 = R(j, col), r1 = R(j + 1, col);
+        R(j, col) = c * r0 + sn * r1;
+        R(j + 1, col) = -sn * r0 + c * r1;
+      }
+      R(j + 1, j) = 0.0;
+      rotate(J.col(j).data(), J.col(j + 1).data(), n, c, sn);
+    }
+  }
+  //! r = R^-1 d(0..q-1) by column-oriented back substitution.
+  void solve_r() {
+    r.head(q) = d.head(q);
+    for (int j = q - 1; j >= 0; --j) {
+      r(j) /= R(j, j);
+      if (j > 0) r.head(j) -= r(j) * R.col(j).head(j);
+    }
+  }
+
+  //! Iterative refinement on the active set: x += J1 y with R'y = c_A - N'x (so that N'x = c_A
+  //! again after rounding drift), u += R^-1 y (keeps H x + f = N u).
+  void refine() {
+    if (q == 0) return;
+    for (int j = 0; j < q; ++j) r(j) = rhs(act[static_cast<size_t>(j)]) - normal_dot(act[static_cast<size_t>(j)], x);
+    for (int j = 0; j < q; ++j) r(j) = (r(j) - R.col(j).head(j).dot(r.head(j))) / R(j, j);
+    x.head(n).noalias() += J.topLeftCorner(n, q) * r.head(q);
+    for (int j = q - 1; j >= 0; --j) {
+      r(j) /= R(j, j);
+      if (j > 0) r.head(j) -= r(j) * R.col(j).head(j);
+    }
+    for (int j = 0; j < q; ++j) u(j) = std::max(0.0, u(j) + r(j));
+  }
+
+  //! Most violated inactive constraint at x (scaled by its normal's norm), -1 if none,
+  //! -2 if a zero row of A has b < 0 (infeasible). s holds A x if s_current.
+  int choose(bool s_current) {
+    const double tol = settings.tolerance;
+    const double xinf = x.head(n).lpNorm<Eigen::Infinity>();
+    if (m > 0 && !s_current) s.head(m).noalias() = (*A_) * x.head(n);
+    int p = -1;
+    double best = 0.0;
+    const VecRef& b = *b_;
+    for (int j = 0; j < m; ++j) {
+      const double v = s(j) - b(j);
+      if (v <= 0.0 || is_active[static_cast<size_t>(j)]) continue;
+      const double nr = row_norm(j);
+      if (nr == 0.0) {
+        if (v > tol * (1.0 + std::abs(b(j)))) return -2;
+        continue;
+      }
+      const double sv = v / nr;
+      if (sv > best && sv > tol * (1.0 + std::max(std::abs(b(j)) / nr, xinf))) {
+        best = sv;
+        p = j;
+      }
+    }
+    const VecRef& lb = *lb_;
+    const VecRef& ub = *ub_;
+    for (int i = 0; i < n; ++i) {
+      const double vl = lb(i) - x(i);
+      if (vl > best && !is_active[static_cast<size_t>(m + i)] && vl > tol * (1.0 + std::max(std::abs(lb(i)), xinf))) {
+        best = vl;
+        p = m + i;
+      }
+      const double vu = x(i) - ub(i);
+      if (vu > best && !is_active[static_cast<size_t>(m + n + i)] &&
+          vu > tol * (1.0 + std::max(std::abs(ub(i)), xinf))) {
+        best = vu;
+        p = m + n + i;
+      }
+    }
+    return p;
+  }
+
+  //! True if constraint id is violated beyond the tolerance at x (same test as choose()).
+  bool violated(int id) const {
+    const double tol = settings.tolerance;
+    const double xinf = x.head(n).lpNorm<Eigen::Infinity>();
+    const double v = rhs(id) - normal_dot(id, x);
+    if (v <= 0.0) return false;
+    const double nr = id < m ? A_->row(id).norm() : 1.0;
+    if (nr == 0.0) return v > tol * (1.0 + std::abs(rhs(id)));
+    return v / nr > tol * (1.0 + std::max(std::abs(rhs(id)) / nr, xinf));
+  }
+
+  //! Warm start: adds the stored working set, then drops constraints with negative multipliers
+  //! of the equality-constrained problem until the set is dual feasible. Leaves x optimal for it.
+  void warm_start() {
+    ensure_j();
+    for (const ActiveConstraint& c : warm) {
+      if (q >= n) break;
+      const int id = encode(c);
+      if (id < 0 || is_active[static_cast<size_t>(id)]) continue;
+      compute_d(id);
+      add(id, 0.0);
+    }
+    // Equality-constrained optimum with N'x = c: x = x0 + J1 y, R'y = c - N'x0, u = R^-1 y.
+    while (q > 0) {
+      for (int j = 0; j < q; ++j) r(j) = rhs(act[static_cast<size_t>(j)]) - normal_dot(act[static_cast<size_t>(j)], x0);
+      for (int j = 0; j < q; ++j) {  // forward substitution with R' (lower triangular)
+        r(j) = (r(j) - R.col(j).head(j).dot(r.head(j))) / R(j, j);
+      }
+      z.head(q) = r.head(q);  // y
+      for (int j = q - 1; j >= 0; --j) {  // u = R^-1 y
+        r(j) /= R(j, j);
+        if (j > 0) r.head(j) -= r(j) * R.col(j).head(j);
+      }
+      int kmin = -1;
+      double umin = 0.0;
+      for (int j = 0; j < q; ++j)
+        if (r(j) < umin) {
+          umin = r(j);
+          kmin = j;
+        }
+      if (kmin < 0) {
+        u.head(q) = r.head(q);
+        x.head(n) = x0.head(n);
+        x.head(n).noalias() += J.topLeftCorner(n, q) * z.head(q);
+        return;
+      }
+      drop(kmin);
+    }
+    x.head(n) = x0.head(n);
+  }
+
+  Status finish(Status st) {
+    status = st;
+    if (!x.head(n).allFinite()) {  // numerical breakdown guard: never hand out a non-finite x
+      if (x0.head(n).allFinite()) x.head(n) = x0.head(n);
+      else x.head(n).setZero();
+      if (status == Status::kOptimal) status = Status::kIterationLimit;
+    }
+    if (x_out.size() != n) x_out.resize(n);
+    if (bound_mult.size() != n) bound_mult.resize(n);
+    x_out = x.head(n);
+    bound_mult.setZero();
+    active_out.clear();
+    for (int j = 0; j < q; ++j) {
+      const int id = act[static_cast<size_t>(j)];
+      if (id >= m && id < m + n) bound_mult(id - m) -= u(j);
+      else if (id >= m + n) bound_mult(id - m - n) += u(j);
+      active_out.push_back(decode(id));
+    }
+    warm.assign(active_out.begin(), active_out.end());
+    // Objective 1/2 |L'x|^2 + f'x.
+    double quad = 0.0;
+    for (int i = 0; i < n; ++i) {
+      const double t = L.col(i).segment(i, n - i).dot(x.segment(i, n - i));
+      quad += t * t;
+    }
+    obj = 0.5 * quad + f_->dot(x.head(n));
+    out_m = m;
+    cons_mult_current = false;
+    return status;
+  }
+
+  void fail(Status st, int nn) {
+    status = st;
+    for (int j = 0; j < q; ++j) is_active[static_cast<size_t>(act[static_cast<size_t>(j)])] = 0;
+    q = 0;
+    m = 0;
+    iterations = 0;
+    obj = 0.0;
+    out_m = 0;
+    active_out.clear();
+    warm.clear();
+    if (nn >= 0 && x_out.size() != nn) {
+      x_out.resize(nn);
+      bound_mult.resize(nn);
+    }
+    x_out.setZero();
+    bound_mult.setZero();
+    cons_mult_current = false;
+  }
+
+  Status prepare_h(const MatRef& H) {
+    const int nn = static_cast<int>(H.rows());
+    n = 0;
+    if (nn < 1 || nn > max_n || H.cols() != nn) return Status::kInvalidInput;
+    if (!H.allFinite()) return Status::kInvalidInput;
+    const double hmax = H.cwiseAbs().maxCoeff();
+    for (int j = 0; j < nn; ++j)
+      for (int i = j + 1; i < nn; ++i)
+        if (std::abs(H(i, j) - H(j, i)) > kSymmetry * hmax) return Status::kInvalidInput;
+    // Cholesky H = L L', column by column (lower triangle of H).
+    for (int j = 0; j < nn; ++j) {
+      tmp.head(j) = L.row(j).head(j).transpose();
+      const double hjj = H(j, j);
+      const double piv = hjj - tmp.head(j).squaredNorm();
+      if (!(hjj > 0.0) || !(piv > kPivot * hjj)) return Status::kNonConvex;
+      const double ljj = std::sqrt(piv);
+      L(j, j) = ljj;
+      const int rest = nn - j - 1;
+      if (rest > 0) {
+        L.col(j).segment(j + 1, rest) = H.col(j).segment(j + 1, rest);
+        if (j > 0) L.col(j).segment(j + 1, rest).noalias() -= L.block(j + 1, 0, rest, j) * tmp.head(j);
+        L.col(j).segment(j + 1, rest) /= ljj;
+      }
+    }
+    for (int j = 0; j < nn; ++j) L.col(j).head(j).setZero();
+    invert_factor(nn);
+    return Status::kOptimal;
+  }
+
+  Status prepare_l(const MatRef& Lin) {
+    const int nn = static_cast<int>(Lin.rows());
+    n = 0;
+    if (nn < 1 || nn > max_n || Lin.cols() != nn) return Status::kInvalidInput;
+    for (int j = 0; j < nn; ++j)
+      for (int i = j; i < nn; ++i)
+        if (!std::isfinite(Lin(i, j))) return Status::kInvalidInput;
+    for (int j = 0; j < nn; ++j) {
+      L.col(j).head(j).setZero();
+      L.col(j).segment(j, nn - j) = Lin.col(j).segment(j, nn - j);
+    }
+    for (int j = 0; j < nn; ++j) {
+      const double hjj = L.row(j).head(j + 1).squaredNorm();
+      if (!(L(j, j) * L(j, j) > kPivot * hjj) || !(hjj > 0.0)) return Status::kNonConvex;
+    }
+    invert_factor(nn);
+    return Status::kOptimal;
+  }
+
+  //! J0 = L^-T (upper triangular): solves L' J0 = I column by column.
+  void invert_factor(int nn) {
+    for (int c = 0; c < nn; ++c) {
+      J0.col(c).tail(max_n - c - 1).setZero();
+      J0(c, c) = 1.0 / L(c, c);
+      for (int i = c - 1; i >= 0; --i) {
+        const double sum = L.col(i).segment(i + 1, c - i).dot(J0.col(c).segment(i + 1, c - i));
+        J0(i, c) = -sum / L(i, i);
+      }
+    }
+    n = nn;
+  }
+
+  Status solve(const VecRef& f, const VecRef& lb, const VecRef& ub, const MatRef& A, const VecRef& b,
+               bool warm_flag) {
+    if (n < 1) {
+      fail(Status::kInvalidInput, -1);
+      return status;
+    }
+    const int mm = static_cast<int>(b.size());
+    if (f.size() != n || lb.size() != n || ub.size() != n || mm > max_m || A.rows() != mm ||
+        (mm > 0 && A.cols() != n)) {
+      fail(Status::kInvalidInput, f.size() == n ? n : -1);
+      return status;
+    }
+    if (!f.allFinite() || !b.allFinite()) {
+      fail(Status::kInvalidInput, n);
+      return status;
+    }
+    for (int i = 0; i < n; ++i) {
+      const double l = lb(i), h = ub(i);
+      if (std::isnan(l) || std::isnan(h) || l > h || l == kInf || h == -kInf) {
+        fail(Status::kInvalidInput, n);
+        return status;
+      }
+    }
+    m = mm;
+    f_ = &f;
+    lb_ = &lb;
+    ub_ = &ub;
+    A_ = &A;
+    b_ = &b;
+    // Clear the previous solve's active flags.
+    for (int j = 0; j < q; ++j) is_active[static_cast<size_t>(act[static_cast<size_t>(j)])] = 0;
+    q = 0;
+    iterations = 0;
+    j_current = false;
+    rownorm.head(m).setConstant(-1.0);
+
+    // Unconstrained optimum x0 = -H^-1 f = -J0 J0' f.
+    tmp.head(n).noalias() = J0.topLeftCorner(n, n).transpose() * f;
+    x0.head(n).noalias() = -(J0.topLeftCorner(n, n) * tmp.head(n));
+    x.head(n) = x0.head(n);
+    bool s_current = false;
+    if (m > 0) {
+      s.head(m).noalias() = A * x.head(n);
+      // A product with a non-finite entry of A is non-finite (x0 finite), so this checks A too.
+      if (!s.head(m).allFinite()) {
+        fail(Status::kInvalidInput, n);
+        return status;
+      }
+      s_current = true;
+    }
+    if (warm_flag && !warm.empty()) {
+      warm_start();
+      s_current = false;
+    }
+
+    const int limit = settings.max_iterations > 0 ? settings.max_iterations : 5 * (n + m) + 10;
+    while (true) {
+      const int p = choose(s_current);
+      s_current = false;
+      if (p == -1) return finish(Status::kOptimal);
+      if (p == -2) return finish(Status::kInfeasible);
+      ensure_j();
+      double up = 0.0;  // multiplier of the constraint being added
+      bool refined = false;
+      while (true) {
+        if (iterations >= limit) return finish(Status::kIterationLimit);
+        compute_d(p);
+        const double dnorm = d.head(n).norm();
+        const double d2norm = d.segment(q, n - q).norm();
+        const bool dependent = !(d2norm > kDependent * dnorm);
+        // Primal direction z = J2 J2' n_p, dual direction r = R^-1 J1' n_p.
+        if (!dependent) z.head(n).noalias() = J.block(0, q, n, n - q) * d.segment(q, n - q);
+        solve_r();
+        // Partial step: the largest step keeping the active multipliers >= 0.
+        double t1 = kInf;
+        int k = -1;
+        for (int j = 0; j < q; ++j) {
+          if (r(j) > 0.0) {
+            const double tj = u(j) / r(j);
+            if (tj < t1) {
+              t1 = tj;
+              k = j;
+            }
+          }
+        }
+        // Full step: the step that makes constraint p active.
+        double t2 = kInf;
+        if (!dependent) {
+          const double sp = normal_dot(p, x) - rhs(p);
+          t2 = std::max(0.0, -sp / (d2norm * d2norm));
+        }
+        const double t = std::min(t1, t2);
+        if (t == kInf) {
+          // Before certifying infeasibility, remove rounding drift from x and look again.
+          if (refined || q == 0) return finish(Status::kInfeasible);
+          refine();
+          refined = true;
+          if (!violated(p)) break;
+          continue;
+        }
+        if (!dependent && t > 0.0) x.head(n) += t * z.head(n);
+        for (int j = 0; j < q; ++j) u(j) = std::max(0.0, u(j) - t * r(j));
+        up += t;
+        ++iterations;
+        if (t2 <= t1) {
+          if (!add(p, up)) return finish(Status::kIterationLimit);  // cannot happen: p independent
+          refine();
+          break;
+        }
+        drop(k);
+      }
+    }
+  }
+};
+
+Solver::Solver(int max_n, int max_m, Settings settings) {
+  if (max_n < 1) throw std::invalid_argument("qp solver: max_n " + std::to_string(max_n) + " should be >= 1");
+  if (max_m < 0) throw std::invalid_argument("qp solver: max_m " + std::to_string(max_m) + " should be >= 0");
+  settings.validate();
+  impl_ = std::make_unique<Impl>(max_n, max_m, settings);
+}
+Solver::~Solver() = default;
+Solver::Solver(Solver&&) noexcept = default;
+Solver& Solver::operator=(Solver&&) noexcept = default;
+
+Status Solver::solve(const MatRef& H, const VecRef& f, const VecRef& lb, const VecRef& ub, const MatRef& A,
+                     const VecRef& b, bool warm_start) {
+  const Status st = impl_->prepare_h(H);
+  if (st != Status::kOptimal) {
+    impl_->fail(st, (H.rows() >= 1 && H.rows() <= impl_->max_n && f.size() == H.rows()) ? static_cast<int>(H.rows()) : -1);
+    return st;
+  }
+  return impl_->solve(f, lb, ub, A, b, warm_start);
+}
+
+Status Solver::prepare(const MatRef& H) {
+  const Status st = impl_->prepare_h(H);
+  if (st != Status::kOptimal) impl_->fail(st, -1);
+  return st;
+}
+Status Solver::prepare_factor(const MatRef& L) {
+  const Status st = impl_->prepare_l(L);
+  if (st != Status::kOptimal) impl_->fail(st, -1);
+  return st;
+}
+Status Solver::solve_prepared(const VecRef& f, const VecRef& lb, const VecRef& ub, const MatRef& A, const VecRef& b,
+                              bool warm_start) {
+  return impl_->solve(f, lb, ub, A, b, warm_start);
+}
+
+void Solver::set_warm_start(std::span<const ActiveConstraint> active) {
+  impl_->warm.clear();
+  for (const ActiveConstraint& c : active) {
+    if (static_cast<int>(impl_->warm.size()) >= impl_->max_n) break;
+    impl_->warm.push_back(c);
+  }
+}
+
+const Eigen::VectorXd& Solver::x() const { return impl_->x_out; }
+const Eigen::VectorXd& Solver::bound_multipliers() const { return impl_->bound_mult; }
+const Eigen::VectorXd& Solver::constraint_multipliers() const {
+  Impl& im = *impl_;
+  if (!im.cons_mult_current) {
+    if (im.cons_mult.size() != im.out_m) im.cons_mult.resize(im.out_m);
+    im.cons_mult.setZero();
+    for (int j = 0; j < im.q; ++j) {
+      const int id = im.act[static_cast<size_t>(j)];
+      if (id < im.out_m) im.cons_mult(id) = im.u(j);
+    }
+    im.cons_mult_current = true;
+  }
+  return im.cons_mult;
+}
+double Solver::objective() const { return impl_->obj; }
+int Solver::iterations() const { return impl_->iterations; }
+int Solver::active_count() const { return static_cast<int>(impl_->active_out.size()); }
+std::span<const ActiveConstraint> Solver::active_set() const { return impl_->active_out; }
+int Solver::max_n() const { return impl_->max_n; }
+int Solver::max_m() const { return impl_->max_m; }
+
 }  // namespace fmpc::qp

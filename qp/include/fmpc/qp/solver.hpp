@@ -1,14 +1,33 @@
 // fmpc::qp: a dense convex quadratic-programming solver (dual active set, Goldfarb-Idnani family).
-// Owns: the QP solver and its workspace. Uses: Eigen only. Used by: mpc.
+// Owns: the QP solver and its workspace. Uses: Eigen only. Used by: mpc, apps, bench.
 //
 //   minimise   1/2 x'Hx + f'x
 //   subject to lb <= x <= ub        (n bounds; +-infinity for none)
 //              A x <= b             (m general inequalities)
 //
-// Setup (the constructor) is the only call that allocates; solve() reuses the workspace.
+// Method (Goldfarb & Idnani 1983, "A numerically stable dual method for solving strictly convex
+// quadratic programs"): start at the unconstrained optimum x0 = -H^-1 f, repeatedly add the most
+// violated constraint, taking full or partial steps in primal and dual space, dropping a
+// constraint whenever its multiplier would turn negative. The factorisation is kept as
+// J = L^-T Q (n x n, H = L L') and the upper triangle R (q x q) of L^-1 N = Q [R; 0], with N the
+// normals of the q active constraints; both are updated by Givens rotations. Bounds are handled
+// as constraints whose normals are unit vectors: J'e_i is a row of J, so they cost O(n), not
+// O(n^2), per use.
+//
+// Setup (the constructor) is the only call that allocates; solve() reuses the workspace. The
+// output vectors x() and bound_multipliers() are resized when n differs from the previous solve
+// (the one allocation solve() may make; none in steady state with a fixed n).
+// constraint_multipliers() is filled lazily when called (it allocates only when m changed).
+//
+// Fast path for a constant Hessian (the MPC case): prepare(H) or prepare_factor(L) once, then
+// solve_prepared(f, lb, ub, A, b) per step: no Cholesky, and when the unconstrained optimum is
+// feasible the cost is two triangular products plus one pass over the constraints.
 #pragma once
 
 #include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <span>
 #include <string>
 
 namespace fmpc::qp {
@@ -30,29 +49,69 @@ struct Settings {
   void validate() const;
 };
 
+//! One member of an active (working) set: row `index` of A, or the lower / upper bound of
+//! variable `index`.
+struct ActiveConstraint {
+  enum class Kind : std::int8_t { kRow, kLower, kUpper };
+  Kind kind = Kind::kRow;
+  int index = 0;
+  bool operator==(const ActiveConstraint&) const = default;
+};
+
 // The solver's public interface is deliberately small; the implementation may add members.
 class Solver {
  public:
-  //! Workspace for up to max_n variables and max_m general constraints.
+  //! Workspace for up to max_n variables and max_m general constraints. Throws
+  //! std::invalid_argument if max_n < 1, max_m < 0 or the settings are invalid.
   Solver(int max_n, int max_m, Settings settings = {});
+  ~Solver();
+  Solver(Solver&&) noexcept;
+  Solver& operator=(Solver&&) noexcept;
 
   //! Solves the QP. H (n x n) symmetric, f (n), lb/ub (n), A (m x n), b (m); m may be 0.
   //! If warm_start is true, the active set of the previous solve (same n) is tried first.
+  //! Factors H on every call (O(n^3)); H is left prepared for solve_prepared().
+  //! Invalid input: n < 1 or n > max_n, m > max_m, mismatched sizes, NaN/inf in H, f, A, b,
+  //! NaN in lb/ub, lb > ub, lb = +inf, ub = -inf, or H not symmetric (relative 1e-8).
   Status solve(const Eigen::Ref<const Eigen::MatrixXd>& H, const Eigen::Ref<const Eigen::VectorXd>& f,
                const Eigen::Ref<const Eigen::VectorXd>& lb, const Eigen::Ref<const Eigen::VectorXd>& ub,
                const Eigen::Ref<const Eigen::MatrixXd>& A, const Eigen::Ref<const Eigen::VectorXd>& b,
                bool warm_start = false);
 
+  //! Factors a constant Hessian H (n x n, symmetric positive definite) once, for solve_prepared().
+  //! Returns kOptimal on success, kNonConvex or kInvalidInput otherwise (then nothing is prepared).
+  //! Allocates nothing; O(n^3).
+  Status prepare(const Eigen::Ref<const Eigen::MatrixXd>& H);
+  //! Same as prepare(H) with H = L L' given by its lower-triangular Cholesky factor L (n x n);
+  //! the strict upper triangle of L is ignored. O(n^3) for the inverse factor.
+  Status prepare_factor(const Eigen::Ref<const Eigen::MatrixXd>& L);
+  //! Solves the QP with the Hessian given to the last prepare(), prepare_factor() or solve().
+  //! f (n) with n the prepared size, other arguments as for solve(). kInvalidInput if nothing
+  //! is prepared.
+  Status solve_prepared(const Eigen::Ref<const Eigen::VectorXd>& f, const Eigen::Ref<const Eigen::VectorXd>& lb,
+                        const Eigen::Ref<const Eigen::VectorXd>& ub, const Eigen::Ref<const Eigen::MatrixXd>& A,
+                        const Eigen::Ref<const Eigen::VectorXd>& b, bool warm_start = false);
+
+  //! Replaces the working set that the next warm-started solve tries first (for example the
+  //! previous step's set shifted by one step). At most max_n entries are kept; entries out of
+  //! range or linearly dependent in the next problem are skipped.
+  void set_warm_start(std::span<const ActiveConstraint> active);
+
   const Eigen::VectorXd& x() const;                 //!< primal solution (n)
   const Eigen::VectorXd& bound_multipliers() const; //!< (n): > 0 at upper bound, < 0 at lower bound
   const Eigen::VectorXd& constraint_multipliers() const;  //!< (m), >= 0
+  //! Stationarity: H x + f + bound_multipliers() + A' constraint_multipliers() = 0.
   double objective() const;                         //!< 1/2 x'Hx + f'x at x()
   int iterations() const;                           //!< active-set changes of the last solve
   int active_count() const;                         //!< bounds and constraints active at x()
+  //! The active set at x() (active_count() entries), in the order the solver added them.
+  std::span<const ActiveConstraint> active_set() const;
+  int max_n() const;  //!< workspace size (variables)
+  int max_m() const;  //!< workspace size (general constraints)
 
  private:
   struct Impl;
-  // Implementation detail (members) belong to the implementer; see solver.cpp.
+  std::unique_ptr<Impl> impl_;
 };
 
 }  // namespace fmpc::qp
