@@ -1,0 +1,24 @@
+# net: the deployment over Cyclone DDS (issue 6). Uses mpc (the message type and the controller)
+# and sim (scenarios, plants, metrics); used by apps. Built only with FMPC_WITH_DDS.
+if(NOT FMPC_WITH_DDS)
+  return()
+endif()
+enable_language(C)  # the IDL compiler generates C
+find_package(CycloneDDS REQUIRED)
+
+idlc_generate(TARGET fmpc_net_idl FILES ${CMAKE_CURRENT_SOURCE_DIR}/idl/fmpc_msgs.idl)
+
+# The generated C, compiled apart from our C++ warning flags.
+add_library(fmpc_net_msgs STATIC)
+target_link_libraries(fmpc_net_msgs PRIVATE fmpc_net_idl)
+target_link_libraries(fmpc_net_msgs PUBLIC CycloneDDS::ddsc)
+target_include_directories(fmpc_net_msgs PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+
+add_library(fmpc_net src/config.cpp src/dds.cpp src/convert.cpp src/validate.cpp src/stats.cpp src/process.cpp)
+add_library(fmpc::net ALIAS fmpc_net)
+target_include_directories(fmpc_net PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(fmpc_net PUBLIC fmpc::mpc fmpc_net_msgs CycloneDDS::ddsc PRIVATE fmpc_warnings)
+
+if(FMPC_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,151 @@
+// The DDS layer on loopback: the effective Cyclone configuration (from its own trace) is
+// loopback-only; a second process receives, validates and echoes samples bit-exactly.
+#include "test_support.hpp"
+
+#include <fmpc/net/convert.hpp>
+#include <fmpc/net/dds.hpp>
+#include <fmpc/net/process.hpp>
+#include <fmpc/net/topics.hpp>
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <regex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace fmpc::net {
+namespace {
+
+std::string read_all(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+std::string temp_path(const std::string& name) {
+  return (std::filesystem::temp_directory_path() / (name + "-" + std::to_string(getpid()))).string();
+}
+
+TEST(DdsConfig, EffectiveConfigurationIsLoopbackOnly) {
+  // A hostile environment must not change it: CYCLONEDDS_URI asking for multicast is ignored.
+  setenv("CYCLONEDDS_URI",
+         "<CycloneDDS><Domain id=\"any\"><General><AllowMulticast>true</AllowMulticast></General></Domain></CycloneDDS>", 1);
+  unsetenv("FMPC_DDS_CONFIG");
+  DdsOptions o = with_environment(test::unique_options("config"));
+  o.trace_file = temp_path("fmpc-dds-trace.log");
+  {
+    Participant p(o);
+    Writer<AgentStateMsg> w(p, state_topic(0), kStateQos);  // an endpoint, so that it really runs
+  }
+  const std::string trace = read_all(o.trace_file);
+  std::filesystem::remove(o.trace_file);
+  ASSERT_FALSE(trace.empty()) << "no trace written";
+  EXPECT_NE(trace.find("General/AllowMulticast/#text: false"), std::string::npos);
+  EXPECT_NE(trace.find("selected interfaces: lo (index"), std::string::npos);
+  EXPECT_NE(trace.find("ownip: udp/127.0.0.1\n"), std::string::npos);
+  EXPECT_NE(trace.find("Discovery/MaxAutoParticipantIndex/#text: 100"), std::string::npos);
+  // Every peer address Cyclone adds is 127.0.0.1.
+  const std::regex peers("add_peer_addresses: add ([^\n]*)");
+  int peer_lines = 0;
+  for (auto it = std::sregex_iterator(trace.begin(), trace.end(), peers); it != std::sregex_iterator(); ++it) {
+    ++peer_lines;
+    const std::string list = (*it)[1];
+    const std::regex addr("udp/([0-9.]+):");
+    for (auto a = std::sregex_iterator(list.begin(), list.end(), addr); a != std::sregex_iterator(); ++a)
+      EXPECT_EQ((*a)[1], "127.0.0.1");
+  }
+  EXPECT_GE(peer_lines, 1);
+  // Only one interface selected.
+  const auto sel = trace.find("selected interfaces: ");
+  ASSERT_NE(sel, std::string::npos);
+  const std::string line = trace.substr(sel, trace.find('\n', sel) - sel);
+  EXPECT_EQ(line.find(','), std::string::npos) << line;
+  unsetenv("CYCLONEDDS_URI");
+}
+
+TEST(DdsConfig, UserConfigurationReplacesLoopbackOnlyDeliberately) {
+  DdsOptions o;
+  EXPECT_NE(cyclone_config(o).find("<NetworkInterface name=\"lo\"/>"), std::string::npos);
+  setenv("FMPC_DDS_CONFIG", "file:///etc/my-drones.xml", 1);
+  EXPECT_EQ(cyclone_config(with_environment(o)), "file:///etc/my-drones.xml");
+  unsetenv("FMPC_DDS_CONFIG");
+  o.domain = 231;
+  EXPECT_THROW(o.validate(), std::invalid_argument);
+}
+
+constexpr TopicQos kTestQos{true, 64, true};  // deeper than one burst of samples
+
+TEST(DdsSmoke, SecondProcessValidatesAndEchoesBitExactly) {
+  const DdsOptions o = test::unique_options("smoke");
+  std::printf("domain %d partition %s\n", o.domain, o.partition.c_str());
+  const int valid = 15, invalid = 5;
+  ChildProcess peer = ChildProcess::spawn(
+      {FMPC_NET_ECHO_PEER, std::to_string(o.domain), o.partition, std::to_string(valid + invalid)}, true);
+  Participant p(o);
+  Writer<AgentStateMsg> ping(p, "rt/fmpc/test/ping", kTestQos);
+  Reader<AgentStateMsg> pong(p, "rt/fmpc/test/pong", kTestQos);
+  ASSERT_TRUE(ping.wait_matched(1, 30.0)) << "peer's reader not discovered";
+  ASSERT_TRUE(pong.wait_matched(1, 30.0)) << "peer's writer not discovered";
+
+  std::vector<AgentMessage> sent;
+  AgentStateMsg d{};
+  double stamp = 0.0;
+  for (int k = 0; k < valid + invalid; ++k) {
+    AgentMessage m;
+    m.id = 0;
+    m.stamp = stamp + 0.1;
+    m.position = {0.1 * k, -1.0 / 3.0, std::sqrt(2.0) * k};
+    m.plan_stamp = m.stamp;
+    m.plan_length = 10;
+    for (int s = 0; s < kMaxHorizon; ++s) m.plan[s] = {1e-7 * s, -s / 7.0, k + s / 3.0};
+    if (k % 4 == 3) {  // malformed: NaN, wrong id, stale, bad length, NaN plan
+      switch ((k / 4) % 5) {
+        case 0: m.position.x() = std::numeric_limits<double>::quiet_NaN(); break;
+        case 1: m.id = 5; break;
+        case 2: m.stamp = stamp; break;
+        case 3: m.plan_length = 51; break;
+        case 4: m.plan[9].y() = -std::numeric_limits<double>::infinity(); break;
+      }
+    } else {
+      stamp = m.stamp;
+      sent.push_back(m);
+    }
+    to_dds(m, d);
+    ASSERT_TRUE(ping.write(d));
+  }
+  ASSERT_EQ(static_cast<int>(sent.size()), valid);
+
+  std::vector<AgentMessage> got;
+  WaitSet ws(p);
+  ws.attach(pong.condition());
+  const dds_time_t deadline = dds_time() + DDS_SECS(30);
+  while (static_cast<int>(got.size()) < valid && dds_time() < deadline) {
+    ws.wait_until(deadline);
+    pong.take([&](const AgentStateMsg& s, const dds_sample_info_t&) {
+      AgentMessage m;
+      from_dds(s, m);
+      got.push_back(m);
+    });
+  }
+  ASSERT_EQ(static_cast<int>(got.size()), valid) << "echoes missing";
+  for (int k = 0; k < valid; ++k) {
+    EXPECT_EQ(got[k].id, sent[k].id);
+    EXPECT_EQ(got[k].stamp, sent[k].stamp);
+    EXPECT_EQ(got[k].position, sent[k].position);
+    EXPECT_EQ(got[k].plan_length, sent[k].plan_length);
+    for (int s = 0; s < kMaxHorizon; ++s) EXPECT_EQ(got[k].plan[s], sent[k].plan[s]);
+  }
+  const auto st = peer.wait(30.0);
+  ASSERT_TRUE(st.has_value()) << "peer did not exit";
+  EXPECT_EQ(peer.exit_code(), 0);
+}
+
+}  // namespace
+}  // namespace fmpc::net

@@ -1,0 +1,155 @@
+// Conversion AgentMessage <-> AgentState_ (round trip exact), the validator's verdicts, the
+// latency histogram against sorted samples.
+#include <fmpc/net/convert.hpp>
+#include <fmpc/net/stats.hpp>
+#include <fmpc/net/validate.hpp>
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <random>
+#include <vector>
+
+namespace fmpc::net {
+namespace {
+
+AgentMessage random_message(std::mt19937_64& rng) {
+  std::uniform_real_distribution<double> u(-1e3, 1e3);
+  AgentMessage m;
+  m.id = static_cast<std::int32_t>(rng() % 100);
+  m.stamp = u(rng);
+  m.position = {u(rng), u(rng), u(rng)};
+  m.plan_stamp = u(rng);
+  m.plan_length = static_cast<std::int32_t>(rng() % (kMaxHorizon + 1));
+  for (auto& p : m.plan) p = {u(rng), u(rng), u(rng)};
+  return m;
+}
+
+TEST(Convert, RoundTripIsExactFieldByField) {
+  const unsigned seed = 20261213;
+  std::printf("seed %u\n", seed);
+  std::mt19937_64 rng(seed);
+  for (int trial = 0; trial < 200; ++trial) {
+    const AgentMessage a = random_message(rng);
+    AgentStateMsg d{};
+    to_dds(a, d);
+    EXPECT_EQ(d.id, a.id);
+    EXPECT_EQ(d.stamp, a.stamp);
+    EXPECT_EQ(d.position.y, a.position.y());
+    EXPECT_EQ(d.plan[kMaxHorizon - 1].z, a.plan[kMaxHorizon - 1].z());
+    AgentMessage b;
+    from_dds(d, b);
+    ASSERT_EQ(b.id, a.id);
+    ASSERT_EQ(b.stamp, a.stamp);
+    ASSERT_EQ(b.position, a.position);
+    ASSERT_EQ(b.plan_stamp, a.plan_stamp);
+    ASSERT_EQ(b.plan_length, a.plan_length);
+    for (int s = 0; s < kMaxHorizon; ++s) ASSERT_EQ(b.plan[s], a.plan[s]) << "plan entry " << s;
+  }
+}
+
+TEST(Convert, OutOfRangePlanLengthIsKeptForTheValidator) {
+  AgentStateMsg d{};
+  d.plan_length = 1000;
+  AgentMessage m;
+  from_dds(d, m);
+  EXPECT_EQ(m.plan_length, 1000);
+}
+
+class ValidatorTest : public ::testing::Test {
+ protected:
+  // Agent 1 of 4 receives from 0 and 2 (not from 3).
+  std::vector<int> neighbours{0, 2};
+  MessageValidator v{1, 4, neighbours, 0.05};
+  AgentMessage msg(int id, double stamp) {
+    AgentMessage m;
+    m.id = id;
+    m.stamp = stamp;
+    m.plan_stamp = stamp;
+    m.plan_length = 3;
+    return m;
+  }
+};
+
+TEST_F(ValidatorTest, EachRejectionIsNamedAndCounted) {
+  EXPECT_EQ(v.check(msg(0, 1.0), 0, 1.0), Verdict::kAccepted);
+  EXPECT_EQ(v.check(msg(7, 1.1), 7, 1.1), Verdict::kUnknownSender);
+  EXPECT_EQ(v.check(msg(-1, 1.1), 0, 1.1), Verdict::kUnknownSender);
+  EXPECT_EQ(v.check(msg(2, 1.1), 0, 1.1), Verdict::kWrongTopic);
+  EXPECT_EQ(v.check(msg(3, 1.1), 3, 1.1), Verdict::kNotNeighbour);
+  EXPECT_EQ(v.check(msg(1, 1.1), 1, 1.1), Verdict::kNotNeighbour);  // itself
+  auto nan_pos = msg(0, 1.1);
+  nan_pos.position.y() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(v.check(nan_pos, 0, 1.1), Verdict::kNonFinite);
+  auto inf_plan = msg(0, 1.1);
+  inf_plan.plan[2].x() = std::numeric_limits<double>::infinity();
+  EXPECT_EQ(v.check(inf_plan, 0, 1.1), Verdict::kNonFinite);
+  auto nan_unused = msg(0, 1.1);  // entries past plan_length are not used, so not judged
+  nan_unused.plan[3].x() = std::numeric_limits<double>::quiet_NaN();
+  EXPECT_EQ(v.check(nan_unused, 0, 1.1), Verdict::kAccepted);
+  auto nan_stamp = msg(0, std::numeric_limits<double>::quiet_NaN());
+  EXPECT_EQ(v.check(nan_stamp, 0, 1.2), Verdict::kNonFinite);
+  auto long_plan = msg(0, 1.2);
+  long_plan.plan_length = kMaxHorizon + 1;
+  EXPECT_EQ(v.check(long_plan, 0, 1.2), Verdict::kBadPlanLength);
+  long_plan.plan_length = -1;
+  EXPECT_EQ(v.check(long_plan, 0, 1.2), Verdict::kBadPlanLength);
+  EXPECT_EQ(v.check(msg(0, 1.26), 0, 1.2), Verdict::kFuture);      // beyond 0.05 s tolerance
+  EXPECT_EQ(v.check(msg(0, 1.24), 0, 1.2), Verdict::kAccepted);    // within it
+  EXPECT_EQ(v.check(msg(0, 1.24), 0, 1.3), Verdict::kStale);       // duplicate
+  EXPECT_EQ(v.check(msg(0, 0.5), 0, 1.3), Verdict::kStale);        // older
+  EXPECT_EQ(v.check(msg(2, 0.5), 2, 1.3), Verdict::kAccepted);     // senders are independent
+
+  const auto& c = v.counters();
+  EXPECT_EQ(c.accepted(), 4);
+  EXPECT_EQ(c.stale(), 2);
+  EXPECT_EQ(c.by_verdict[static_cast<int>(Verdict::kUnknownSender)], 2);
+  EXPECT_EQ(c.by_verdict[static_cast<int>(Verdict::kNonFinite)], 3);
+  EXPECT_EQ(c.by_verdict[static_cast<int>(Verdict::kBadPlanLength)], 2);
+  EXPECT_EQ(c.invalid(), 2 + 1 + 2 + 3 + 2 + 1);
+}
+
+TEST_F(ValidatorTest, RejectedMessagesLeaveTheStateUnchanged) {
+  EXPECT_EQ(v.check(msg(0, 1.0), 0, 1.0), Verdict::kAccepted);
+  EXPECT_EQ(v.check(msg(0, 100.0), 0, 1.0), Verdict::kFuture);  // must not raise the last stamp
+  EXPECT_EQ(v.last_stamp(0), 1.0);
+  EXPECT_EQ(v.check(msg(0, 1.1), 0, 1.1), Verdict::kAccepted);
+}
+
+TEST(Validator, RejectsBadSetup) {
+  std::vector<int> self{1};
+  EXPECT_THROW(MessageValidator(1, 4, self, 0.1), std::invalid_argument);
+  std::vector<int> out{4};
+  EXPECT_THROW(MessageValidator(1, 4, out, 0.1), std::invalid_argument);
+}
+
+TEST(LatencyHistogram, QuantilesMatchSortedSamplesWithinBinResolution) {
+  const unsigned seed = 7;
+  std::printf("seed %u\n", seed);
+  std::mt19937_64 rng(seed);
+  std::lognormal_distribution<double> d(std::log(300.0), 1.0);
+  LatencyHistogram h;
+  std::vector<double> xs;
+  for (int i = 0; i < 20000; ++i) {
+    xs.push_back(d(rng));
+    h.record(xs.back());
+  }
+  std::sort(xs.begin(), xs.end());
+  for (double q : {0.1, 0.5, 0.9, 0.99}) {
+    const double exact = xs[static_cast<size_t>(std::ceil(q * xs.size())) - 1];
+    const double rel = std::pow(10.0, 1.0 / LatencyHistogram::kPerDecade);  // one bin
+    EXPECT_GT(h.quantile(q), exact / rel) << "q " << q;
+    EXPECT_LT(h.quantile(q), exact * rel) << "q " << q;
+  }
+  EXPECT_EQ(h.count(), 20000);
+  EXPECT_EQ(h.max(), xs.back());
+  LatencyHistogram h2;
+  h2.merge(h);
+  EXPECT_EQ(h2.quantile(0.5), h.quantile(0.5));
+}
+
+}  // namespace
+}  // namespace fmpc::net
