@@ -1,6 +1,6 @@
 // Cost of the rigid-body physics plus low-level control: one advance() of 0.1 s (the MPC period
 // T) for N quadcopters, physics at 1 ms, controllers at 2 ms. The counter
-// `cpu_us_per_vehicle_s` is the wall time per quadcopter per simulated second of flight;
+// `cpu_us_per_vehicle_s` is the CPU time per quadcopter per simulated second of flight;
 // `realtime_vehicles_per_core` is how many quadcopters one core simulates in real time (physics and
 // low-level control only, no MPC). Google Benchmark prints the inverted rate with an "s" suffix:
 // "cpu_us_per_vehicle_s=1.39ks" reads 1.39 thousand microseconds per vehicle-second.
