@@ -115,6 +115,24 @@ void RigidBodySwarm::reset(const Eigen::Matrix3Xd& positions, const Eigen::Matri
   read_state();
 }
 
+void RigidBodySwarm::pose_for_rendering(const Eigen::Matrix3Xd& positions, const Eigen::Matrix4Xd& attitudes,
+                                        const Eigen::Matrix4Xd& rotor_thrusts) {
+  if (positions.cols() != count_ || attitudes.cols() != count_ || rotor_thrusts.cols() != count_)
+    throw std::invalid_argument("RigidBodySwarm::pose_for_rendering: expected " + std::to_string(count_) + " columns");
+  const mjModel* m = mujoco_.model();
+  for (int i = 0; i < count_; ++i) {
+    mjData* d = mujoco_.data(i);
+    double* q = d->qpos + qpos_adr_;
+    const Eigen::Vector4d a = attitudes.col(i).norm() > 0.5 ? Eigen::Vector4d(attitudes.col(i).normalized())
+                                                             : Eigen::Vector4d(1, 0, 0, 0);
+    for (int k = 0; k < 3; ++k) q[k] = positions(k, i);
+    for (int k = 0; k < 4; ++k) q[3 + k] = a[k];
+    for (int r = 0; r < 4; ++r) d->act[act_adr_ + r] = rotor_thrusts(r, i);
+    mj_kinematics(m, d);
+  }
+  read_state();
+}
+
 void RigidBodySwarm::set_hold(int i, bool hold) {
   if (i < 0 || i >= count_) return;
   hold_[static_cast<std::size_t>(i)] = hold;

@@ -67,6 +67,11 @@ class RigidBodySwarm {
   const Eigen::Matrix3Xd& position_references() const { return position_refs_; }  //!< kPosition (3 x N)
   Eigen::Vector3d wind() const { return settings_.disturbances.wind + gust_; }  //!< now [m/s]
 
+  //! Places the vehicles' bodies (only the kinematics, for the renderer: replaying a recorded or
+  //! kinematic run). Invalidates the flight state: reset() before flying again. Not real time.
+  void pose_for_rendering(const Eigen::Matrix3Xd& positions, const Eigen::Matrix4Xd& attitudes,
+                          const Eigen::Matrix4Xd& rotor_thrusts);
+
   //! Direct access for the renderer and for tests.
   const MujocoModel& mujoco() const { return mujoco_; }
 
