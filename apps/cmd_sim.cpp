@@ -4,6 +4,7 @@
 
 #include <fmpc/sim/metrics.hpp>
 #include <fmpc/sim/paths.hpp>
+#include <fmpc/sim/render.hpp>
 #include <fmpc/sim/scenario.hpp>
 #include <fmpc/sim/simulator.hpp>
 
@@ -76,7 +77,7 @@ std::string one_positional(const ArgParser& p, const char* what) {
 }  // namespace
 
 int cmd_run(const Args& args) {
-  const ArgParser p(args, {"--out", "--seed", "--threads", "--log-every"}, {"--plot"});
+  const ArgParser p(args, {"--out", "--seed", "--threads", "--log-every"}, {"--plot", "--render"});
   const std::string file = one_positional(p, "SCENARIO file");
   sim::Scenario sc = sim::load_scenario(file);  // throws ScenarioError (exit 2) before anything is written
   if (p.value("--seed")) {
@@ -95,7 +96,11 @@ int cmd_run(const Args& args) {
   const sim::Trajectory& tr = simulator.run();
   const sim::Summary s = sim::summarize(sc, tr);
   sim::write_run(out, sc, tr, s);
+  simulator.plant().write_outputs(out);  // rigid bodies: vehicles.csv (attitude, rotor thrusts)
   print_summary(sc, s, out);
+  if (p.flag("--render")) {  // headless MuJoCo pictures: snapshots.png, video.mp4 (sim/src/render.cpp)
+    for (const auto& f : sim::render_run(out, sc, tr, simulator.plant())) std::printf("render     %s\n", f.c_str());
+  }
   if (p.flag("--plot")) {
     const int rc = run_plot_script(out);
     if (rc != 0) {

@@ -40,14 +40,14 @@ std::string swarm_mjcf(const VehicleParams& v, int count, double physics_dt, boo
     << "\" integrator=\"" << (rk4 ? "RK4" : "Euler") << "\" density=\"0\" viscosity=\"0\">\n"
     << "    <flag contact=\"disable\"/>\n  </option>\n"
     << "  <visual>\n    <global offwidth=\"1920\" offheight=\"1080\"/>\n"
-    << "    <quality shadowsize=\"4096\" offsamples=\"4\"/>\n  </visual>\n"
+    << "    <quality shadowsize=\"1024\" offsamples=\"0\"/>\n  </visual>\n"
     << "  <asset>\n    <texture name=\"grid\" type=\"2d\" builtin=\"checker\" rgb1=\".82 .83 .85\" "
        "rgb2=\".74 .75 .77\" width=\"512\" height=\"512\"/>\n"
     << "    <material name=\"floor\" texture=\"grid\" texrepeat=\"1 1\" texuniform=\"true\" reflectance=\"0\"/>\n"
     << "    <texture name=\"sky\" type=\"skybox\" builtin=\"gradient\" rgb1=\".9 .93 .97\" rgb2=\".55 .65 .8\" "
        "width=\"256\" height=\"256\"/>\n  </asset>\n"
     << "  <worldbody>\n"
-    << "    <light name=\"sun\" directional=\"true\" pos=\"0 0 20\" dir=\"0.2 0.3 -1\" diffuse=\".8 .8 .8\" castshadow=\"true\"/>\n"
+    << "    <light name=\"sun\" directional=\"true\" pos=\"0 0 20\" dir=\"0.2 0.3 -1\" diffuse=\".8 .8 .8\" castshadow=\"false\"/>\n"
     << "    <geom name=\"floor\" type=\"plane\" size=\"0 0 0.05\" material=\"floor\" contype=\"0\" conaffinity=\"0\"/>\n";
   for (int i = 0; i < count; ++i) {
     const std::array<float, 4> colour = vehicle_colour(i);

@@ -94,7 +94,7 @@ Renderer::~Renderer() {
 }
 
 void Renderer::add_cylinder(const Eigen::Vector3d& c, double radius, double half_height, const Rgba& rgba) {
-  impl_->extra.push_back(make_geom(mjGEOM_CYLINDER, {radius, radius, half_height}, c, rgba));
+  impl_->extra.push_back(make_geom(mjGEOM_CYLINDER, {radius, half_height, 0.0}, c, rgba));  // model-style size
 }
 void Renderer::add_sphere(const Eigen::Vector3d& c, double radius, const Rgba& rgba) {
   impl_->extra.push_back(make_geom(mjGEOM_SPHERE, {radius, radius, radius}, c, rgba));

@@ -1,4 +1,7 @@
 #include <fmpc/sim/plant.hpp>
+#ifdef FMPC_HAVE_MUJOCO
+#include <fmpc/sim/mujoco_plant.hpp>
+#endif
 
 namespace fmpc::sim {
 
@@ -9,14 +12,26 @@ void KinematicPlant::advance(std::span<const Eigen::Vector3d> commands, double d
 }
 
 bool plant_available(const std::string& model) {
-  // The MuJoCo plant (dyn/) hooks in here when it lands.
+#ifdef FMPC_HAVE_MUJOCO
+  if (model == "mujoco") return true;  // dyn/ rigid bodies (sim/src/mujoco_plant.cpp)
+#endif
   return model == "kinematic";
+}
+
+void validate_dynamics([[maybe_unused]] const Scenario& scenario) {
+#ifdef FMPC_HAVE_MUJOCO
+  if (scenario.dynamics.model == "mujoco") mujoco_settings(scenario);
+#endif
 }
 
 std::unique_ptr<Plant> make_plant(const Scenario& scenario) {
   std::unique_ptr<Plant> plant;
   if (scenario.dynamics.model == "kinematic") {
     plant = std::make_unique<KinematicPlant>();
+#ifdef FMPC_HAVE_MUJOCO
+  } else if (scenario.dynamics.model == "mujoco") {
+    plant = std::make_unique<MujocoPlant>(scenario);
+#endif
   } else {
     throw ScenarioError(scenario.source + ": dynamics.model: " + scenario.dynamics.model +
                         " is not available in this build");

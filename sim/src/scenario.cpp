@@ -451,6 +451,7 @@ std::vector<std::string> validate_scenario(const Scenario& s) {
     r.fail("controller.reference_step", format_number(s.reference_step) + " must be finite and greater than 0");
   if (!plant_available(s.dynamics.model))
     r.fail("dynamics.model", s.dynamics.model + " is not available in this build");
+  validate_dynamics(s);  // the model's own keys (dyn/: docs/scenario.md, dynamics)
 
   // Start configuration: quadcopters apart by D (in the collision plane), outside every obstacle.
   const bool planar = s.planar();

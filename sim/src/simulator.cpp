@@ -356,6 +356,7 @@ const Scenario& Simulator::scenario() const { return impl_->sc; }
 int Simulator::step_index() const { return impl_->k; }
 double Simulator::time() const { return impl_->t(); }
 std::span<const Eigen::Vector3d> Simulator::positions() const { return impl_->plant->positions(); }
+const Plant& Simulator::plant() const { return *impl_->plant; }
 std::span<const Eigen::Vector3d> Simulator::commands() const { return impl_->commands; }
 std::span<const AgentStatus> Simulator::statuses() const { return impl_->statuses; }
 std::span<const float> Simulator::solve_us() const { return impl_->solve_us; }

@@ -237,7 +237,11 @@ TEST(Scenario, ScalarAndStructuredForms) {
 
 TEST(Scenario, Dynamics) {
   EXPECT_EQ(parse_scenario(std::string(kBase) + "dynamics: {model: kinematic}\n", "t.yaml").dynamics.model, "kinematic");
+#ifdef FMPC_HAVE_MUJOCO
+  EXPECT_ERROR(std::string(kBase) + "dynamics: {model: mujoco, mass: 0.5}\n", "dynamics: unknown key 'mass'");
+#else
   EXPECT_ERROR(std::string(kBase) + "dynamics: {model: mujoco, mass: 0.5}\n", "dynamics.model: mujoco is not available in this build");
+#endif
   EXPECT_ERROR(std::string(kBase) + "dynamics: {model: mujco}\n", "(did you mean 'mujoco'?)");
   EXPECT_ERROR(std::string(kBase) + "dynamics: {model: kinematic, mass: 1}\n", "dynamics: unknown key 'mass'");
 }

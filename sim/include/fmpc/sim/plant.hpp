@@ -22,6 +22,8 @@ class Plant {
   virtual void advance(std::span<const Eigen::Vector3d> commands, double dt) = 0;
   //! Current positions (n) [m], valid until the next call.
   virtual std::span<const Eigen::Vector3d> positions() const = 0;
+  //! Writes the plant's own outputs into a run folder (the rigid-body plant: vehicles.csv).
+  virtual void write_outputs(const std::string& /*dir*/) const {}
 };
 
 //! Eq. 6: x_i(k+1) = x_i(k) + T u_i(k), exactly.
@@ -37,6 +39,8 @@ class KinematicPlant final : public Plant {
 
 //! Whether this build can fly `model` ("kinematic" always; "mujoco" once dyn/ provides it).
 bool plant_available(const std::string& model);
+//! Checks the model's own keys (scenario.dynamics.options_yaml). Throws ScenarioError.
+void validate_dynamics(const Scenario& scenario);
 //! The plant of scenario.dynamics, reset to the scenario's start. Throws ScenarioError.
 std::unique_ptr<Plant> make_plant(const Scenario& scenario);
 

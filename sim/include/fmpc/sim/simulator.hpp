@@ -57,6 +57,8 @@ class Simulator {
   const Trajectory& run();
   bool finished() const;
   const Trajectory& trajectory() const;
+  //! The vehicles (kinematic or rigid-body): for their own outputs and for rendering.
+  const Plant& plant() const;
 
  private:
   struct Impl;
