@@ -7,6 +7,7 @@
 // and the multipliers u of the active ones satisfy H x + f = N u, u >= 0.
 #include <fmpc/qp/solver.hpp>
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -72,7 +73,8 @@ struct Solver::Impl {
   // The prepared Hessian: H = L L' (n x n), J0 = L^-T (upper triangular). n = 0: none.
   int n = 0;
   MatrixXd L;   // (max_n x max_n)
-  MatrixXd J0;  // (max_n x max_n)
+  MatrixXd J0;  // (max_n x max_n), valid if j0_ready
+  bool j0_ready = false;
 
   // Working factorisation: J = L^-T Q (n x n), R (q x q upper triangular), q active constraints.
   MatrixXd J, R;  // (max_n x max_n)
@@ -161,6 +163,7 @@ struct Solver::Impl {
   }
 
   void ensure_j() {
+    if (!j0_ready) invert_factor();
     if (!j_current) {
       J.topLeftCorner(n, n) = J0.topLeftCorner(n, n);
       j_current = true;
@@ -387,23 +390,17 @@ struct Solver::Impl {
     for (int j = 0; j < nn; ++j)
       for (int i = j + 1; i < nn; ++i)
         if (std::abs(H(i, j) - H(j, i)) > kSymmetry * hmax) return Status::kInvalidInput;
-    // Cholesky H = L L', column by column (lower triangle of H).
-    for (int j = 0; j < nn; ++j) {
-      tmp.head(j) = L.row(j).head(j).transpose();
-      const double hjj = H(j, j);
-      const double piv = hjj - tmp.head(j).squaredNorm();
-      if (!(hjj > 0.0) || !(piv > kPivot * hjj)) return Status::kNonConvex;
-      const double ljj = std::sqrt(piv);
-      L(j, j) = ljj;
-      const int rest = nn - j - 1;
-      if (rest > 0) {
-        L.col(j).segment(j + 1, rest) = H.col(j).segment(j + 1, rest);
-        if (j > 0) L.col(j).segment(j + 1, rest).noalias() -= L.block(j + 1, 0, rest, j) * tmp.head(j);
-        L.col(j).segment(j + 1, rest) /= ljj;
-      }
-    }
+    // Cholesky H = L L' in place (Eigen's LLT on the workspace block: no allocation).
+    auto Lb = L.topLeftCorner(nn, nn);
+    Lb.triangularView<Eigen::Lower>() = H.triangularView<Eigen::Lower>();
+    Eigen::LLT<Eigen::Ref<MatrixXd>> llt(Lb);
+    if (llt.info() != Eigen::Success) return Status::kNonConvex;
+    // Pivot L_jj^2 tiny relative to H_jj: numerically singular.
+    for (int j = 0; j < nn; ++j)
+      if (!(H(j, j) > 0.0) || !(L(j, j) * L(j, j) > kPivot * H(j, j))) return Status::kNonConvex;
     for (int j = 0; j < nn; ++j) L.col(j).head(j).setZero();
-    invert_factor(nn);
+    n = nn;
+    j0_ready = false;
     return Status::kOptimal;
   }
 
@@ -422,21 +419,18 @@ struct Solver::Impl {
       const double hjj = L.row(j).head(j + 1).squaredNorm();
       if (!(L(j, j) * L(j, j) > kPivot * hjj) || !(hjj > 0.0)) return Status::kNonConvex;
     }
-    invert_factor(nn);
+    n = nn;
+    j0_ready = false;
     return Status::kOptimal;
   }
 
-  //! J0 = L^-T (upper triangular): solves L' J0 = I column by column.
-  void invert_factor(int nn) {
-    for (int c = 0; c < nn; ++c) {
-      J0.col(c).tail(max_n - c - 1).setZero();
-      J0(c, c) = 1.0 / L(c, c);
-      for (int i = c - 1; i >= 0; --i) {
-        const double sum = L.col(i).segment(i + 1, c - i).dot(J0.col(c).segment(i + 1, c - i));
-        J0(i, c) = -sum / L(i, i);
-      }
-    }
-    n = nn;
+  //! J0 = L^-T (upper triangular): solves L' J0 = I. Done lazily, when the first constraint of
+  //! a solve is added: a solve whose unconstrained optimum is feasible needs only L.
+  void invert_factor() {
+    auto Jb = J0.topLeftCorner(n, n);
+    Jb.setIdentity();
+    L.topLeftCorner(n, n).triangularView<Eigen::Lower>().transpose().solveInPlace(Jb);
+    j0_ready = true;
   }
 
   Status solve(const VecRef& f, const VecRef& lb, const VecRef& ub, const MatRef& A, const VecRef& b,
@@ -475,9 +469,15 @@ struct Solver::Impl {
     j_current = false;
     rownorm.head(m).setConstant(-1.0);
 
-    // Unconstrained optimum x0 = -H^-1 f = -J0 J0' f.
-    tmp.head(n).noalias() = J0.topLeftCorner(n, n).transpose() * f;
-    x0.head(n).noalias() = -(J0.topLeftCorner(n, n) * tmp.head(n));
+    // Unconstrained optimum x0 = -H^-1 f = -J0 J0' f (= -L^-T L^-1 f).
+    if (j0_ready) {
+      tmp.head(n).noalias() = J0.topLeftCorner(n, n).transpose() * f;
+      x0.head(n).noalias() = -(J0.topLeftCorner(n, n) * tmp.head(n));
+    } else {
+      x0.head(n) = -f;
+      L.topLeftCorner(n, n).triangularView<Eigen::Lower>().solveInPlace(x0.head(n));
+      L.topLeftCorner(n, n).triangularView<Eigen::Lower>().transpose().solveInPlace(x0.head(n));
+    }
     x.head(n) = x0.head(n);
     bool s_current = false;
     if (m > 0) {
@@ -577,11 +577,13 @@ Status Solver::solve(const MatRef& H, const VecRef& f, const VecRef& lb, const V
 Status Solver::prepare(const MatRef& H) {
   const Status st = impl_->prepare_h(H);
   if (st != Status::kOptimal) impl_->fail(st, -1);
+  else impl_->invert_factor();  // a prepared Hessian serves many solves: form J0 now
   return st;
 }
 Status Solver::prepare_factor(const MatRef& L) {
   const Status st = impl_->prepare_l(L);
   if (st != Status::kOptimal) impl_->fail(st, -1);
+  else impl_->invert_factor();
   return st;
 }
 Status Solver::solve_prepared(const VecRef& f, const VecRef& lb, const VecRef& ub, const MatRef& A, const VecRef& b,
