@@ -1,4 +1,5 @@
-# Benchmark programs (Google Benchmark), one executable per source; names contain "bench".
+# Google Benchmark programs (speed targets live here, never in unit tests). Each program is
+# built only when the components it measures exist. Names contain "bench".
 # Run them from build/<preset>/bench/, for example ./fmpc_bench_qp --benchmark_repetitions=5
 if(NOT FMPC_BUILD_BENCHMARKS)
   return()
@@ -6,3 +7,8 @@ endif()
 
 add_executable(fmpc_bench_qp bench_qp.cpp)
 target_link_libraries(fmpc_bench_qp PRIVATE fmpc::qp benchmark::benchmark fmpc_warnings)
+
+if(TARGET fmpc_dyn)
+  add_executable(bench_dynamics bench_dynamics.cpp)
+  target_link_libraries(bench_dynamics PRIVATE fmpc::dyn benchmark::benchmark fmpc_warnings)
+endif()
