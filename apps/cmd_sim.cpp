@@ -2,6 +2,7 @@
 #include "args.hpp"
 #include "commands.hpp"
 
+#include <fmpc/sim/experiment.hpp>
 #include <fmpc/sim/metrics.hpp>
 #include <fmpc/sim/paths.hpp>
 #include <fmpc/sim/scenario.hpp>
@@ -10,7 +11,11 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
+#include <sstream>
+#include <thread>
 #include <filesystem>
 #include <stdexcept>
 #include <string>
@@ -127,9 +132,58 @@ int cmd_plot(const Args& args) {
   return rc == 0 ? 0 : 1;
 }
 
-int cmd_experiment(const Args&) {
-  std::fputs("fmpc: 'experiment' is not implemented yet\n", stderr);
-  return 1;
+int cmd_experiment(const Args& args) {
+  const ArgParser p(args, {"--runs", "--jobs", "--out", "--formulation", "--agents"}, {});
+  const std::string name = one_positional(p, "experiment name (table1, horizon, reference)");
+  if (name != "table1" && name != "horizon" && name != "reference")
+    throw std::invalid_argument("unknown experiment '" + name + "' (table1, horizon, reference)");
+  sim::ExperimentOptions o;
+  o.runs = static_cast<int>(p.integer("--runs", 0));
+  if (p.value("--runs") && o.runs < 1) throw std::invalid_argument("option --runs: must be at least 1");
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  o.threads = static_cast<int>(p.integer("--jobs", static_cast<long>(cores)));
+  if (o.threads < 1 || o.threads > 1024) throw std::invalid_argument("option --jobs: must be in [1, 1024]");
+  o.out = p.value("--out").value_or("out/experiment_" + name);
+  o.scenarios = sim::source_path("scenarios");
+  if (const auto f = p.value("--formulation")) {
+    if (*f == "both") {
+    } else if (*f == "paper" || *f == "robust") {
+      o.formulations = {*f};
+    } else {
+      throw std::invalid_argument("option --formulation: '" + *f + "' is not one of paper | robust | both");
+    }
+  }
+  if (const auto a = p.value("--agents")) {
+    std::stringstream ss(*a);
+    std::string item;
+    while (std::getline(ss, item, ',')) {
+      if (item != "2" && item != "3" && item != "4" && item != "6" && item != "8")
+        throw std::invalid_argument("option --agents: '" + item + "' is not one of 2, 3, 4, 6, 8");
+      o.agents.push_back(std::stoi(item));
+    }
+  }
+  const bool tty = isatty(fileno(stderr));
+  const auto start = std::chrono::steady_clock::now();
+  int last_shown = -1;
+  o.progress = [&](int done, int total) {
+    if (!tty) return;
+    const int permille = static_cast<int>(1000LL * done / total);
+    if (permille == last_shown && done != total) return;
+    last_shown = permille;
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const int width = 40, filled = width * done / total;
+    std::fprintf(stderr, "\r[%s%s] %d/%d runs, %.0f s", std::string(static_cast<size_t>(filled), '#').c_str(),
+                 std::string(static_cast<size_t>(width - filled), '.').c_str(), done, total, el);
+    if (done == total) std::fputc('\n', stderr);
+    std::fflush(stderr);
+  };
+  const std::string table = name == "table1"    ? sim::experiment_table1(o)
+                            : name == "horizon" ? sim::experiment_horizon(o)
+                                                : sim::experiment_reference(o);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::fputs(table.c_str(), stdout);
+  std::printf("wall time %.1f s on %d threads; results in %s/%s.csv\n", wall, o.threads, o.out.c_str(), name.c_str());
+  return 0;
 }
 
 int cmd_bench_swarm(const Args&) {

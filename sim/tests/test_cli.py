@@ -130,6 +130,69 @@ class Cli(unittest.TestCase):
         with open(os.path.join(c, "summary.json")) as f:
             self.assertEqual(json.load(f)["seed"], 7)
 
+    def test_experiment_table1_small(self):
+        out1, out2 = os.path.join(self.dir, "t1"), os.path.join(self.dir, "t2")
+        r = run("experiment", "table1", "--runs", "2", "--jobs", "2", "--out", out1)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("Table 1", r.stdout)
+        with open(os.path.join(out1, "table1.csv")) as f:
+            rows = list(csv.DictReader(f))
+        with open(os.path.join(out1, "table1.csv")) as f:
+            header = f.readline().strip().split(",")
+        self.assertEqual(header[:8], "formulation,agents,architecture,constraints,runs,successes,success_rate,"
+                                     "paper_success_rate".split(","))
+        self.assertIn("median_min_distance", header)
+        self.assertIn("median_roughness", header)
+        self.assertEqual(len(rows), 2 * 5 * 2 * 3)
+        cells = {(r["formulation"], r["agents"], r["architecture"], r["constraints"]) for r in rows}
+        self.assertEqual(len(cells), 60)
+        paper = {("2", "decentralized", "soft"): "0.6", ("3", "distributed", "hard"): "90.6",
+                 ("4", "distributed", "both"): "99.2", ("4", "decentralized", "soft"): "99.8",
+                 ("3", "decentralized", "hard"): "0.0"}
+        for r in rows:
+            self.assertEqual(r["runs"], "2")
+            self.assertLessEqual(int(r["successes"]), 2)
+            self.assertAlmostEqual(float(r["success_rate"]), 50.0 * int(r["successes"]))
+            key = (r["agents"], r["architecture"], r["constraints"])
+            if key in paper:
+                self.assertEqual(r["paper_success_rate"], paper[key], key)
+            if r["agents"] in ("6", "8"):
+                self.assertEqual(r["paper_success_rate"], "")
+            self.assertGreater(float(r["median_min_distance"]), 0.0)
+        # The thread count does not change the results.
+        r = run("experiment", "table1", "--runs", "2", "--jobs", "1", "--agents", "2,3", "--formulation", "robust", "--out", out2)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(os.path.join(out2, "table1.csv")) as f:
+            rows2 = list(csv.DictReader(f))
+        self.assertEqual(len(rows2), 12)
+        same = [x for x in rows if x["formulation"] == "robust" and x["agents"] in ("2", "3")]
+        self.assertEqual(same, rows2)
+        self.assertEqual(run("experiment", "table1", "--agents", "5").returncode, 2)
+        self.assertEqual(run("experiment", "nonsense").returncode, 2)
+
+    def test_experiment_horizon_and_reference_small(self):
+        out = os.path.join(self.dir, "h")
+        r = run("experiment", "horizon", "--runs", "2", "--out", out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(os.path.join(out, "horizon.csv")) as f:
+            rows = list(csv.DictReader(f))
+        self.assertEqual([x["prediction_horizon"] for x in rows], ["5", "15", "25"])
+        self.assertEqual([x["control_horizon"] for x in rows], ["5", "10", "10"])
+        for x in rows:
+            self.assertLessEqual(float(x["solve_us_median"]), float(x["solve_us_p99"]))
+        out = os.path.join(self.dir, "r")
+        r = run("experiment", "reference", "--runs", "2", "--out", out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(os.path.join(out, "reference.csv")) as f:
+            rows = list(csv.DictReader(f))
+        self.assertEqual([(x["scenario"], x["reference"]) for x in rows],
+                         [("reference_fig6", "dynamic"), ("reference_fig6", "predefined"),
+                          ("reference_obstacle", "dynamic"), ("reference_obstacle", "predefined")])
+        for x in rows:
+            per = [float(v) for v in x["mean_path_length_per_agent"].split(";")]
+            self.assertEqual(len(per), 4)
+            self.assertAlmostEqual(sum(per), float(x["mean_total_path_length"]), delta=0.01)
+
     def test_plot_files(self):
         out = os.path.join(self.dir, "column")
         r = run("run", os.path.join(SOURCE, "scenarios", "gazebo_column.yaml"), "--out", out, "--plot")
