@@ -1,8 +1,12 @@
 # Google Benchmark programs (speed targets live here, never in unit tests). Each program is
-# built only when the components it measures exist.
+# built only when the components it measures exist. Names contain "bench".
+# Run them from build/<preset>/bench/, for example ./fmpc_bench_qp --benchmark_repetitions=5
 if(NOT FMPC_BUILD_BENCHMARKS)
   return()
 endif()
+
+add_executable(fmpc_bench_qp bench_qp.cpp)
+target_link_libraries(fmpc_bench_qp PRIVATE fmpc::qp benchmark::benchmark fmpc_warnings)
 
 if(TARGET fmpc_dyn)
   add_executable(bench_dynamics bench_dynamics.cpp)
