@@ -7,6 +7,7 @@
 #include <fmpc/sim/paths.hpp>
 #include <fmpc/sim/scenario.hpp>
 #include <fmpc/sim/simulator.hpp>
+#include <fmpc/sim/swarm.hpp>
 
 #include <sys/wait.h>
 #include <unistd.h>
@@ -186,9 +187,42 @@ int cmd_experiment(const Args& args) {
   return 0;
 }
 
-int cmd_bench_swarm(const Args&) {
-  std::fputs("fmpc: 'bench swarm' is not implemented yet\n", stderr);
-  return 1;
+int cmd_bench_swarm(const Args& args) {
+  const ArgParser p(args, {"--agents", "--steps", "--warmup", "--threads", "--seed", "--json"}, {});
+  if (!p.positionals().empty()) throw std::invalid_argument("unexpected argument '" + p.positionals()[0] + "'");
+  std::vector<int> sizes;
+  std::stringstream ss(p.value("--agents").value_or("10,100,1000"));
+  for (std::string item; std::getline(ss, item, ',');) {
+    size_t used = 0;
+    int n = 0;
+    try {
+      n = std::stoi(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size() || n < 2 || n > 100000) throw std::invalid_argument("option --agents: '" + item + "' is not a swarm size in [2, 100000]");
+    sizes.push_back(n);
+  }
+  const int steps = static_cast<int>(p.integer("--steps", 100));
+  const int warmup = static_cast<int>(p.integer("--warmup", 10));
+  const int threads = static_cast<int>(p.integer("--threads", static_cast<long>(std::max(1u, std::thread::hardware_concurrency()))));
+  if (steps < 1 || warmup < 0 || threads < 1) throw std::invalid_argument("--steps >= 1, --warmup >= 0, --threads >= 1");
+  std::vector<sim::SwarmBenchResult> results;
+  std::printf("swarm bench: generated swarms (2 m spacing, 4-nearest graph, 0.1 columns per quadcopter, sensing 3 m),\n"
+              "%d steps after %d warm-up steps, %d threads, T = 0.1 s\n", steps, warmup, threads);
+  std::printf("  agents  step median [ms]  p99 [ms]  real-time x  per agent [us]  solve median [us]  RSS [MiB]  relaxed  fallback\n");
+  for (int n : sizes) {
+    sim::SwarmSpec spec;
+    spec.agents = n;
+    spec.seed = static_cast<std::uint64_t>(p.integer("--seed", 1));
+    const auto r = sim::bench_swarm(spec, steps, warmup, threads);
+    std::printf("  %6d  %16.3f  %8.3f  %11.1f  %14.2f  %17.2f  %9.1f  %7d  %8d\n", r.agents, r.step_ms_median, r.step_ms_p99,
+                r.realtime_factor, r.agent_us, r.solve_us_median, r.rss_mb, r.relaxed, r.fallback);
+    std::fflush(stdout);
+    results.push_back(r);
+  }
+  if (const auto file = p.value("--json")) sim::write_file_atomic(*file, sim::swarm_bench_json(results));
+  return 0;
 }
 
 }  // namespace fmpc::app

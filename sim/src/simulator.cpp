@@ -126,12 +126,12 @@ struct Agent {
   std::vector<int> neighbours;                  //!< N_i, increasing ids
   std::vector<AgentMessage> inbox;              //!< (|N_i|) this step's messages
   std::vector<SensedAgent> sensed;              //!< (<= max_sensed) this step's sensed quadcopters
-  std::array<Eigen::Vector3d, kMaxHorizon> plan{};  //!< U_i* of the latest compute
-  int plan_length = 0;
+  std::vector<Obstacle> obstacles;              //!< (<= max_obstacles) seen this step (finite sensing radius)
 };
 
 struct Scratch {
   std::vector<std::pair<double, int>> candidates;  //!< (distance, id), sized n
+  std::vector<std::pair<double, int>> obstacles;   //!< (clearance, index), sized to the obstacles
 };
 
 }  // namespace
@@ -141,13 +141,22 @@ struct Simulator::Impl {
   SimulatorOptions opt;
   std::unique_ptr<Plant> plant;
   std::vector<Agent> agents;
-  std::vector<AgentMessage> broadcast;  //!< (n) what each quadcopter broadcasts at this step
+  // Published plans, double-buffered: agents write plans[1 - cur] while everyone reads plans[cur].
+  int hu = 1;                            //!< Hu: plan slots per quadcopter
+  std::vector<Eigen::Vector3d> plans[2]; //!< (n x Hu) [m/s]
+  std::vector<int> plan_len[2];          //!< (n) valid entries (0: no plan)
+  int cur = 0;
+  double plan_stamp = 0.0;               //!< [s] when the published plans were computed
+  bool share_plans = true;               //!< distributed architecture
   std::vector<Eigen::Vector3d> commands;
   std::vector<AgentStatus> statuses;
   std::vector<float> solve_us;
   std::vector<Scratch> scratch;         //!< one per worker
   detail::Grid2 grid;
   bool use_grid = false;
+  detail::Grid2 obstacle_grid;                 //!< static, over obstacle centres (finite sensing radius)
+  double obstacle_reach = 0.0;                 //!< [m] largest centre-to-surface extent in x-y
+  bool filter_obstacles = false;
   Workers workers;
   std::atomic<int> next{0};
   int k = 0;
@@ -177,14 +186,14 @@ struct Simulator::Impl {
     }
     // Messages of the graph neighbours, positions with this receiver's noise.
     for (size_t m = 0; m < a.neighbours.size(); ++m) {
-      const AgentMessage& src = broadcast[a.neighbours[m]];
+      const int j = a.neighbours[m];
       AgentMessage& dst = a.inbox[m];
-      dst.id = src.id;
-      dst.stamp = src.stamp;
-      dst.position = noisy(i, src.id, src.position);
-      dst.plan_stamp = src.plan_stamp;
-      dst.plan_length = src.plan_length;
-      std::copy_n(src.plan.begin(), src.plan_length, dst.plan.begin());
+      dst.id = j;
+      dst.stamp = t();
+      dst.position = noisy(i, j, x[j]);
+      dst.plan_stamp = plan_stamp;
+      dst.plan_length = share_plans ? plan_len[cur][j] : 0;
+      std::copy_n(plans[cur].begin() + static_cast<std::ptrdiff_t>(j) * hu, dst.plan_length, dst.plan.begin());
     }
     // Sensing: every other quadcopter within the sensing radius (collision plane), nearest first.
     const auto& cs = sc.controller.collision;
@@ -205,7 +214,13 @@ struct Simulator::Impl {
     const size_t keep = std::min(cand.size(), static_cast<size_t>(sc.controller.max_sensed));
     std::partial_sort(cand.begin(), cand.begin() + static_cast<std::ptrdiff_t>(keep), cand.end());
     a.sensed.resize(keep);  // capacity reserved at setup
-    for (size_t s = 0; s < keep; ++s) a.sensed[s] = SensedAgent{cand[s].second, noisy(i, cand[s].second, x[cand[s].second])};
+    for (size_t s = 0; s < keep; ++s) {
+      const int j = cand[s].second;
+      // A neighbour's sensed position is its message's (one noisy observation per step).
+      const auto it = std::lower_bound(a.neighbours.begin(), a.neighbours.end(), j);
+      a.sensed[s] = SensedAgent{j, it != a.neighbours.end() && *it == j ? a.inbox[static_cast<size_t>(it - a.neighbours.begin())].position
+                                                                         : noisy(i, j, x[j])};
+    }
 
     StepInput in;
     in.time = t();
@@ -213,6 +228,24 @@ struct Simulator::Impl {
     in.messages = a.inbox;
     in.sensed = a.sensed;
     in.obstacles = sc.obstacles;
+    if (filter_obstacles) {  // obstacles within the sensing radius only, nearest first
+      auto& oc = scr.obstacles;
+      oc.clear();
+      auto see = [&](int o) {
+        const double c = clearance(sc.obstacles[o], x[i], planar);
+        if (c <= cs.sensing_radius) oc.emplace_back(c, o);
+      };
+      if (opt.brute_force) {
+        for (int o = 0; o < static_cast<int>(sc.obstacles.size()); ++o) see(o);
+      } else {
+        obstacle_grid.query(x[i], cs.sensing_radius + obstacle_reach, see);
+      }
+      const size_t keep_o = std::min(oc.size(), static_cast<size_t>(sc.controller.max_obstacles));
+      std::partial_sort(oc.begin(), oc.begin() + static_cast<std::ptrdiff_t>(keep_o), oc.end());
+      a.obstacles.resize(keep_o);
+      for (size_t o = 0; o < keep_o; ++o) a.obstacles[o] = sc.obstacles[oc[o].second];
+      in.obstacles = a.obstacles;
+    }
     if (opt.observer) opt.observer(i, in);
     const StepOutput& out = a.controller->step(in);
     Eigen::Vector3d u = out.command;
@@ -224,8 +257,9 @@ struct Simulator::Impl {
     commands[i] = u;
     statuses[i] = st;
     solve_us[i] += static_cast<float>(out.solve_us);
-    a.plan_length = static_cast<int>(std::min<size_t>(out.plan.size(), kMaxHorizon));
-    std::copy_n(out.plan.begin(), a.plan_length, a.plan.begin());
+    const int len = static_cast<int>(std::min<size_t>(out.plan.size(), static_cast<size_t>(hu)));
+    plan_len[1 - cur][i] = len;
+    std::copy_n(out.plan.begin(), len, plans[1 - cur].begin() + static_cast<std::ptrdiff_t>(i) * hu);
   }
 
   void pass() {
@@ -242,28 +276,10 @@ struct Simulator::Impl {
     workers.run(job);
   }
 
-  //! Fills the broadcast of every quadcopter: position x_j(k), plan of `plan_time`.
-  void publish(double plan_time, bool with_plans) {
-    const auto x = plant->positions();
-    const bool share = sc.controller.architecture == Architecture::kDistributed;
-    for (int j = 0; j < n(); ++j) {
-      AgentMessage& m = broadcast[j];
-      m.id = j;
-      m.stamp = t();
-      m.position = x[j];
-      m.plan_stamp = plan_time;
-      m.plan_length = 0;
-      if (share && with_plans) {
-        const Agent& a = agents[j];
-        if (a.controller) {
-          m.plan_length = a.plan_length;
-          std::copy_n(a.plan.begin(), a.plan_length, m.plan.begin());
-        } else {  // hovering: a zero plan, truthfully
-          m.plan_length = sc.controller.control_horizon;
-          std::fill_n(m.plan.begin(), m.plan_length, Eigen::Vector3d::Zero());
-        }
-      }
-    }
+  //! Publishes the plans just computed (stamped plan_time): a buffer swap, no copy.
+  void publish(double plan_time) {
+    cur = 1 - cur;
+    plan_stamp = plan_time;
   }
 
   void compute() {
@@ -271,14 +287,11 @@ struct Simulator::Impl {
     const auto x = plant->positions();
     use_grid = !opt.brute_force && std::isfinite(sc.controller.collision.sensing_radius) && n() > 32;
     if (use_grid) grid.build(x, std::max(sc.controller.collision.sensing_radius, 1e-3));
-    // Uncontrolled quadcopters share their zero plan from the start; others from step 1 on.
-    publish(k > 0 ? t() - sc.dt : t(), true);
-    if (k == 0)
-      for (int j = 0; j < n(); ++j)
-        if (agents[j].controller) broadcast[j].plan_length = 0;
+    // The plans of step k-1 (none at k = 0; uncontrolled quadcopters always share a zero plan).
+    if (k > 0) publish(t() - sc.dt);
     pass();
     if (sc.second_pass) {  // re-broadcast the first-pass plans, stamped t_k, and solve again
-      publish(t(), true);
+      publish(t());
       pass();
     }
   }
@@ -340,12 +353,38 @@ Simulator::Simulator(const Scenario& scenario, SimulatorOptions options)
       throw ScenarioError(m.sc.source + ": controller: " + e.what());
     }
   }
-  m.broadcast.resize(n);
+  m.hu = cs.control_horizon;
+  m.share_plans = cs.architecture == Architecture::kDistributed;
+  for (int b = 0; b < 2; ++b) {
+    m.plans[b].assign(static_cast<size_t>(n) * m.hu, Eigen::Vector3d::Zero());
+    m.plan_len[b].assign(n, 0);
+    for (int i = 0; i < n; ++i)
+      if (!m.sc.agents[i].controlled) m.plan_len[b][i] = m.hu;  // hovering: a zero plan, truthfully
+  }
   m.commands.assign(n, Eigen::Vector3d::Zero());
   m.statuses.assign(n, AgentStatus::kOptimal);
   m.solve_us.assign(n, 0.0f);
   m.scratch.resize(m.workers.count());
-  for (auto& s : m.scratch) s.candidates.reserve(n);
+  for (auto& s : m.scratch) {
+    s.candidates.reserve(n);
+    s.obstacles.reserve(m.sc.obstacles.size());
+  }
+  // A finite sensing radius: each quadcopter sees the obstacles within it, through a static grid.
+  m.filter_obstacles = std::isfinite(cs.collision.sensing_radius) && !m.sc.obstacles.empty();
+  if (m.filter_obstacles) {
+    std::vector<Eigen::Vector3d> centres;
+    for (const auto& o : m.sc.obstacles) {
+      if (o.type == Obstacle::Type::kBox) {
+        centres.push_back(0.5 * (o.min + o.max));
+        m.obstacle_reach = std::max(m.obstacle_reach, 0.5 * (o.max - o.min).head<2>().norm());
+      } else {
+        centres.push_back(o.center);
+        m.obstacle_reach = std::max(m.obstacle_reach, o.radius);
+      }
+    }
+    m.obstacle_grid.build(centres, std::max(cs.collision.sensing_radius, 1e-3));
+    for (auto& a : m.agents) a.obstacles.reserve(cs.max_obstacles);
+  }
   if (m.opt.record) m.traj.reserve(n, m.sc.steps() / std::max(1, m.opt.record_every) + 2);
   m.traj.agents = n;
 }

@@ -3,3 +3,5 @@ target_compile_definitions(fmpc_sim_tests PRIVATE FMPC_SOURCE_DIR="${PROJECT_SOU
 # The fmpc binary end to end (exit codes, messages, outputs, plots): sim/tests/test_cli.py.
 add_test(NAME fmpc_cli COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.py $<TARGET_FILE:fmpc> ${PROJECT_SOURCE_DIR})
 set_tests_properties(fmpc_cli PROPERTIES LABELS sim TIMEOUT 300)
+# Its own executable: it replaces the global operator new to count allocations.
+fmpc_add_gtest(fmpc_sim_alloc_tests SOURCES test_alloc.cpp LIBS fmpc::sim LABELS sim)

@@ -193,6 +193,20 @@ class Cli(unittest.TestCase):
             self.assertEqual(len(per), 4)
             self.assertAlmostEqual(sum(per), float(x["mean_total_path_length"]), delta=0.01)
 
+    def test_bench_swarm_json(self):
+        out = os.path.join(self.dir, "swarm.json")
+        r = run("bench", "swarm", "--agents", "10,40", "--steps", "5", "--warmup", "1", "--json", out)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(out) as f:
+            j = json.load(f)
+        self.assertEqual([e["agents"] for e in j["swarm"]], [10, 40])
+        for e in j["swarm"]:
+            for key in ["step_ms_median", "step_ms_p99", "realtime_factor", "rss_mb"]:
+                self.assertGreater(e[key], 0.0, key)
+            self.assertLessEqual(e["step_ms_median"], e["step_ms_p99"])
+            self.assertAlmostEqual(e["realtime_factor"], 100.0 / e["step_ms_median"], delta=1e-6 * e["realtime_factor"])
+        self.assertEqual(run("bench", "swarm", "--agents", "1").returncode, 2)
+
     def test_plot_files(self):
         out = os.path.join(self.dir, "column")
         r = run("run", os.path.join(SOURCE, "scenarios", "gazebo_column.yaml"), "--out", out, "--plot")

@@ -3,6 +3,7 @@
 // real controller, end-to-end runs of the shipped scenarios checked from their CSV.
 #include <fmpc/sim/metrics.hpp>
 #include <fmpc/sim/simulator.hpp>
+#include <fmpc/sim/swarm.hpp>
 
 #include <gtest/gtest.h>
 
@@ -355,6 +356,30 @@ TEST(Simulator, SwapIsPointSymmetricWithoutNoise) {
   double worst = 0;
   for (int r = 0; r < t.records(); ++r) worst = std::max(worst, (t.x(r, 0) + t.x(r, 1) - Eigen::Vector3d(2, 2, 2)).norm());
   EXPECT_LT(worst, 1e-6);
+}
+
+}  // namespace
+}  // namespace fmpc::sim
+
+namespace fmpc::sim {
+namespace {
+
+TEST(Swarm, GeneratedScenarioIsValid) {
+  for (int n : {10, 150}) {
+    SwarmSpec spec;
+    spec.agents = n;
+    spec.seed = 5;
+    const Scenario s = make_swarm(spec);
+    EXPECT_NO_THROW(validate_scenario(s));
+    EXPECT_EQ(s.size(), n);
+    EXPECT_GE(spanning_tree_root(s.adjacency), 0);
+    EXPECT_EQ(s.adjacency, s.adjacency.transpose());
+    for (int i = 0; i < n; ++i) EXPECT_GE(s.adjacency.row(i).count(), std::min(spec.k_nearest, n - 1));
+    EXPECT_EQ(static_cast<int>(s.obstacles.size()), static_cast<int>(std::lround(spec.columns_per_agent * n)));
+    const double side = spec.spacing * std::sqrt(static_cast<double>(n));
+    for (const auto& a : s.agents) EXPECT_TRUE(a.position.x() >= 0 && a.position.x() <= side && a.position.y() >= 0 && a.position.y() <= side);
+    EXPECT_EQ(write_scenario(make_swarm(spec)), write_scenario(s)) << "deterministic per seed";
+  }
 }
 
 }  // namespace
