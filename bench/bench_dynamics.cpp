@@ -8,6 +8,11 @@
 
 #include <benchmark/benchmark.h>
 
+#ifdef FMPC_BENCH_WITH_SIM
+#include <fmpc/sim/simulator.hpp>
+#include <fmpc/sim/swarm.hpp>
+#endif
+
 namespace {
 
 using fmpc::dyn::FeedMode;
@@ -60,6 +65,30 @@ BENCHMARK(BM_VelocityFeed)->Arg(1)->Arg(4)->Arg(16)->Arg(64)->Unit(benchmark::kM
 BENCHMARK(BM_PositionFeed)->Arg(4)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_VelocityFeedWindNoise)->Arg(4)->Unit(benchmark::kMillisecond);
 BENCHMARK(BM_VelocityFeedRk4)->Arg(4)->Unit(benchmark::kMillisecond);
+
+#ifdef FMPC_BENCH_WITH_SIM
+// The whole loop on one core: every quadcopter's MPC (phase 1) and the plant (phase 2), on the
+// generated swarm of `fmpc bench swarm` (sim/swarm.hpp). `realtime_factor` = T / step time:
+// >= 1 means N quadcopters with their controllers fly in real time on one core.
+void swarm_with_controllers(benchmark::State& state, const char* model) {
+  fmpc::sim::SwarmSpec spec;
+  spec.agents = static_cast<int>(state.range(0));
+  fmpc::sim::Scenario sc = fmpc::sim::make_swarm(spec);
+  sc.dynamics.model = model;
+  sc.duration = 1000.0;  // 10000 steps: more than the fixed iteration count below
+  fmpc::sim::SimulatorOptions opt;
+  opt.record = false;
+  fmpc::sim::Simulator sim(sc, opt);
+  for (int k = 0; k < 5; ++k) sim.step();  // warm-up
+  for (auto _ : state) sim.step();
+  state.counters["realtime_factor"] =
+      benchmark::Counter(sc.dt * static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+}
+void BM_SwarmMpcRigidBody(benchmark::State& state) { swarm_with_controllers(state, "mujoco"); }
+void BM_SwarmMpcKinematic(benchmark::State& state) { swarm_with_controllers(state, "kinematic"); }
+BENCHMARK(BM_SwarmMpcRigidBody)->Arg(4)->Arg(16)->Arg(64)->Arg(128)->Iterations(100)->Unit(benchmark::kMillisecond);
+BENCHMARK(BM_SwarmMpcKinematic)->Arg(4)->Arg(16)->Arg(64)->Arg(128)->Iterations(100)->Unit(benchmark::kMillisecond);
+#endif
 
 }  // namespace
 

@@ -39,6 +39,9 @@ std::string swarm_mjcf(const VehicleParams& v, int count, double physics_dt, boo
     << "  <option timestep=\"" << physics_dt << "\" gravity=\"0 0 " << -v.gravity
     << "\" integrator=\"" << (rk4 ? "RK4" : "Euler") << "\" density=\"0\" viscosity=\"0\">\n"
     << "    <flag contact=\"disable\"/>\n  </option>\n"
+    // MuJoCo 2.2.2 sizes the stack at 10 MB per mjData by default; a contact-free vehicle uses a
+    // few hundred bytes (maxuse_stack 54 mjtNum), and the swarm has one mjData per vehicle.
+    << "  <size nstack=\"" << 20000 + 2000 * count << "\"/>\n"
     << "  <visual>\n    <global offwidth=\"1920\" offheight=\"1080\"/>\n"
     << "    <quality shadowsize=\"1024\" offsamples=\"0\"/>\n  </visual>\n"
     << "  <asset>\n    <texture name=\"grid\" type=\"2d\" builtin=\"checker\" rgb1=\".82 .83 .85\" "
