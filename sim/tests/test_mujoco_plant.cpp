@@ -99,5 +99,119 @@ TEST(MujocoPlantTest, AnchorHoldsCommandsMoveAndVehiclesCsvHasEveryStep) {
   std::filesystem::remove_all(dir);
 }
 
+// ---- The paper's experiments with rigid bodies, checked from the trajectory itself. ----
+
+struct Outcome {
+  double final_formation_error = 0.0;   //!< [m] at the last record
+  int converged_record = -1;            //!< first record from which the error stays within tolerance
+  double min_agent = 1e9;               //!< [m] in the collision plane
+  double min_obstacle = 1e9;            //!< [m] clearance in the collision plane
+  double max_edge = 0.0;                //!< [m] 3-D, over graph edges
+  double below_d_time = 0.0;            //!< [s] time with some pair closer than D
+};
+
+Outcome outcome_of(const Scenario& sc, const Trajectory& tr) {
+  Outcome o;
+  const int n = sc.size();
+  const bool planar = sc.planar();
+  const double d = sc.controller.collision.safety_distance;
+  std::vector<Eigen::Vector3d> x(static_cast<std::size_t>(n));
+  for (int r = 0; r < tr.records(); ++r) {
+    for (int i = 0; i < n; ++i) x[static_cast<std::size_t>(i)] = tr.x(r, i);
+    bool below = false;
+    for (int i = 0; i < n; ++i) {
+      for (int j = i + 1; j < n; ++j) {
+        const Eigen::Vector3d diff = tr.x(r, i) - tr.x(r, j);
+        const double dij = planar ? diff.head<2>().norm() : diff.norm();
+        o.min_agent = std::min(o.min_agent, dij);
+        below = below || dij < d;
+        if (sc.adjacency(i, j) != 0 || sc.adjacency(j, i) != 0) o.max_edge = std::max(o.max_edge, diff.norm());
+      }
+      for (const Obstacle& ob : sc.obstacles) o.min_obstacle = std::min(o.min_obstacle, clearance(ob, tr.x(r, i), planar));
+    }
+    if (below && r > 0) o.below_d_time += tr.time[static_cast<std::size_t>(r)] - tr.time[static_cast<std::size_t>(r - 1)];
+    const double e = formation_error(x, sc.agents);
+    if (e <= sc.success.formation_tolerance) {
+      if (o.converged_record < 0) o.converged_record = r;
+    } else {
+      o.converged_record = -1;
+    }
+    o.final_formation_error = e;
+  }
+  return o;
+}
+
+double max_deviation(const Trajectory& a, const Trajectory& b) {
+  double m = 0.0;
+  const int records = std::min(a.records(), b.records());
+  for (int r = 0; r < records; ++r)
+    for (int i = 0; i < a.agents; ++i) m = std::max(m, (a.x(r, i) - b.x(r, i)).norm());
+  return m;
+}
+
+void print(const char* what, const Scenario& sc, const Outcome& o) {
+  std::printf("%-34s converged %6.1f s, final error %.4f m, min agent %.3f m (D %.2f, %.1f s below), "
+              "min obstacle %.3f m, max edge %.3f m (E %.2f)\n",
+              what, o.converged_record < 0 ? -1.0 : o.converged_record * sc.dt, o.final_formation_error, o.min_agent,
+              sc.controller.collision.safety_distance, o.below_d_time, o.min_obstacle, o.max_edge,
+              sc.controller.connectivity.max_distance);
+}
+
+Scenario with_dynamics(Scenario sc, const std::string& yaml) {
+  sc.dynamics.model = "mujoco";
+  sc.dynamics.options_yaml = yaml;
+  validate_scenario(sc);
+  return sc;
+}
+
+// Sec. 4.2 / Fig. 7-10: the Gazebo experiment, flown by rigid bodies fed as the paper fed RotorS
+// (MPC velocities Euler-integrated at T_r = 0.01 s into position references), and with velocity
+// setpoints; compared with the kinematic run.
+TEST(RigidBodyExperiments, GazeboColumnReachesFormationSafelyAndConnected) {
+  const Scenario kin = load_scenario(source_path("scenarios/gazebo_column.yaml"));
+  const double d = kin.controller.collision.safety_distance, e = kin.controller.connectivity.max_distance;
+  Simulator ks(kin);
+  const Trajectory kt = ks.run();
+  const Outcome ko = outcome_of(kin, kt);
+  print("kinematic (Eq. 6)", kin, ko);
+  for (const char* feed : {"position", "velocity"}) {
+    const Scenario sc = with_dynamics(kin, std::string("{feed: ") + feed + "}");
+    Simulator rs(sc);
+    const Trajectory rt = rs.run();
+    const Outcome ro = outcome_of(sc, rt);
+    print((std::string("rigid body, ") + feed + " feed").c_str(), sc, ro);
+    std::printf("%-34s max distance from the kinematic run %.3f m\n", "", max_deviation(kt, rt));
+    EXPECT_GE(ro.converged_record, 0) << feed << ": formation not reached";
+    EXPECT_LE(ro.final_formation_error, sc.success.formation_tolerance) << feed;
+    EXPECT_GE(ro.min_agent, d) << feed << ": two quadcopters closer than D";
+    EXPECT_GE(ro.min_obstacle, d) << feed << ": a quadcopter closer than D to the column";
+    EXPECT_LE(ro.max_edge, e) << feed << ": a link longer than E";
+  }
+}
+
+// Sec. 4.3.1 / Fig. 14-17: three Bebops, the anchor hovering uncontrolled, with a little wind.
+TEST(RigidBodyExperiments, BebopWithHoveringAnchorInLightWind) {
+  const Scenario kin = load_scenario(source_path("scenarios/bebop.yaml"));
+  const Scenario sc = with_dynamics(
+      kin, "{feed: velocity, disturbances: {wind: [0.3, 0.2, 0], gust_stddev: 0.2, gust_time_constant: 2, "
+           "position_noise: 0.002, velocity_noise: 0.01}}");
+  Simulator rs(sc);
+  const Trajectory rt = rs.run();
+  const Outcome ro = outcome_of(sc, rt);
+  print("bebop, rigid body, wind 0.36 m/s", sc, ro);
+  int anchor = -1;
+  for (int i = 0; i < sc.size(); ++i)
+    if (!sc.agents[static_cast<std::size_t>(i)].controlled) anchor = i;
+  ASSERT_GE(anchor, 0);
+  double drift = 0.0;
+  for (int r = 0; r < rt.records(); ++r)
+    drift = std::max(drift, (rt.x(r, anchor) - sc.agents[static_cast<std::size_t>(anchor)].position).norm());
+  std::printf("anchor drift (hover control against wind and gusts): max %.4f m\n", drift);
+  EXPECT_GT(drift, 1e-4) << "the wind should move the anchor a little";
+  EXPECT_LT(drift, 0.05);
+  EXPECT_GE(ro.converged_record, 0) << "formation not reached";
+  EXPECT_GE(ro.min_agent, sc.controller.collision.safety_distance);
+}
+
 }  // namespace
 }  // namespace fmpc::sim
