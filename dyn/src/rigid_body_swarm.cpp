@@ -245,6 +245,9 @@ StepResult RigidBodySwarm::advance(const Eigen::Ref<const Eigen::Matrix3Xd>& vel
         ++result.nonfinite_commands;
       }
     }
+  if (settings_.feed == FeedMode::kPosition && settings_.reference_from_measured)
+    for (int i = 0; i < count_; ++i)
+      if (!hold_[static_cast<std::size_t>(i)]) position_refs_.col(i) = positions_.col(i);
   const mjModel* m = mujoco_.model();
   saturated_ = 0;
   const long bad_before = bad_state_warnings();

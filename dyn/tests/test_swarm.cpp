@@ -118,14 +118,25 @@ TEST(DynDisturbances, IntegralActionRejectsConstantWindAndGustsAreSeeded) {
 TEST(DynFeed, PositionModeIntegratesTheCommandsByEulerAtTr) {
   SwarmSettings s;
   s.feed = FeedMode::kPosition;
-  s.position_feedforward = true;
+  s.reference_from_measured = false;  // running sum: exactly the Euler sum of the commands
   RigidBodySwarm swarm(1, s);
   swarm.reset(column(0, 0, 1));
   const Eigen::Vector3d v(0.5, -0.3, 0.2);
   for (int k = 0; k < 40; ++k) swarm.advance(v.replicate(1, 1), 0.1);
-  // Eq.: r(k+1) = r(k) + T_r u: after 4 s, exactly 400 Euler steps of 0.01 s.
+  // r(k+1) = r(k) + T_r u: after 4 s, exactly 400 Euler steps of 0.01 s.
   EXPECT_LT((swarm.position_references().col(0) - (Eigen::Vector3d(0, 0, 1) + 4.0 * v)).norm(), 1e-12);
   EXPECT_LT((swarm.positions().col(0) - swarm.position_references().col(0)).norm(), 0.05);
+
+  // From the measured position (default): each period's reference is x(t_k) + T u.
+  s.reference_from_measured = true;
+  RigidBodySwarm again(1, s);
+  again.reset(column(0, 0, 1));
+  for (int k = 0; k < 40; ++k) {
+    const Eigen::Vector3d start = again.positions().col(0);
+    again.advance(v.replicate(1, 1), 0.1);
+    ASSERT_LT((again.position_references().col(0) - (start + 0.1 * v)).norm(), 1e-12) << "period " << k;
+  }
+  EXPECT_LT((again.positions().col(0) - (Eigen::Vector3d(0, 0, 1) + 4.0 * v)).norm(), 0.1);
 }
 
 TEST(DynStatus, BadPeriodAndBadCommandsAreStatusesNotExceptions) {

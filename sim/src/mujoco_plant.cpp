@@ -33,12 +33,14 @@ dyn::SwarmSettings mujoco_settings(const Scenario& sc) {
     r.fail("dynamics", std::string("not YAML: ") + e.what());
   }
   const std::string p = "dynamics";
-  r.keys(root, p, {"feed", "position_feedforward", "physics_dt", "control_dt", "reference_period", "integrator",
+  r.keys(root, p, {"feed", "position_feedforward", "reference_from_measured", "physics_dt", "control_dt", "reference_period", "integrator",
                    "vehicle", "gains", "disturbances"});
   if (const YAML::Node n = root["feed"])
     s.feed = r.choice(n, "dynamics.feed", {"velocity", "position"}) == "position" ? dyn::FeedMode::kPosition
                                                                                   : dyn::FeedMode::kVelocity;
   if (const YAML::Node n = root["position_feedforward"]) s.position_feedforward = r.boolean(n, "dynamics.position_feedforward");
+  if (const YAML::Node n = root["reference_from_measured"])
+    s.reference_from_measured = r.boolean(n, "dynamics.reference_from_measured");
   if (const YAML::Node n = root["integrator"]) s.rk4 = r.choice(n, "dynamics.integrator", {"euler", "rk4"}) == "rk4";
   read_number(r, root, p, "physics_dt", s.physics_dt);
   read_number(r, root, p, "control_dt", s.control_dt);

@@ -75,8 +75,14 @@ struct SwarmSettings {
   LowLevelGains gains;
   Disturbances disturbances;
   FeedMode feed = FeedMode::kVelocity;
-  bool position_feedforward = false;  //!< kPosition: add the commanded velocity to the position
-                                      //!< loop's output (RotorS given only a pose: false)
+  //! kPosition: where each control period's Euler integration starts. true: at the measured
+  //! position when the command arrives, p_ref(t) = x(t_k) + sum T_r u(k) (the "estimated
+  //! position" one kinematic step ahead); false: a running sum over the whole flight, which
+  //! winds up whenever the vehicle cannot follow (saturation) -- docs/dynamics.md.
+  bool reference_from_measured = true;
+  bool position_feedforward = true;   //!< kPosition: add the commanded velocity to the position
+                                      //!< loop's output (false: a pose-only reference, as RotorS
+                                      //!< given only a pose)
   double physics_dt = 0.001;          //!< MuJoCo time step [s]
   double control_dt = 0.002;          //!< low-level controller period, multiple of physics_dt [s]
   double reference_period = 0.01;     //!< T_r, kPosition Euler integration [s], multiple of physics_dt
