@@ -171,20 +171,26 @@ struct Solver::Impl {
   }
 
   // ---- factorisation updates ----
-  //! Adds constraint id with multiplier uval, d = J' n_id already computed. Rotates d(q..n-1)
-  //! into d(q) (Givens, bottom up) and J's columns alike; R gains the column d(0..q).
-  //! Returns false (and changes nothing in the active set) if n_id depends on the active normals.
+  //! Adds constraint id with multiplier uval, d = J' n_id already computed. One Householder
+  //! reflection P of J2 (J's columns q..n-1) maps d(q..n-1) onto beta e_1, so that the new
+  //! normal lies in span(J's first q+1 columns); R gains the column d(0..q). (The GI paper uses a
+  //! sequence of Givens rotations for the same purpose; the reflection is as stable and runs as
+  //! two matrix-vector kernels.) Uses z and tmp as scratch. Returns false (and changes nothing)
+  //! if n_id depends on the active normals.
   bool add(int id, double uval) {
+    const int len = n - q;
     const double dnorm = d.head(n).norm();
-    for (int j = n - 1; j > q; --j) {
-      if (d(j) == 0.0) continue;
-      double c, sn;
-      givens(d(j - 1), d(j), c, sn);
-      d(j - 1) = c * d(j - 1) + sn * d(j);
-      d(j) = 0.0;
-      rotate(J.col(j - 1).data(), J.col(j).data(), n, c, sn);
+    const double sigma = d.segment(q, len).norm();
+    if (!(sigma > kDependent * dnorm)) return false;
+    if (len > 1) {
+      const double beta = d(q) >= 0.0 ? -sigma : sigma;
+      tmp.head(len) = d.segment(q, len);
+      tmp(0) -= beta;  // v = d2 - beta e_1, P = I - 2 v v' / v'v, P d2 = beta e_1
+      const double vtv = tmp.head(len).squaredNorm();
+      z.head(n).noalias() = J.block(0, q, n, len) * tmp.head(len);
+      J.block(0, q, n, len).noalias() -= (2.0 / vtv) * z.head(n) * tmp.head(len).transpose();
+      d(q) = beta;
     }
-    if (!(std::abs(d(q)) > kDependent * dnorm)) return false;
     R.col(q).head(q + 1) = d.head(q + 1);
     act[static_cast<size_t>(q)] = id;
     u(q) = uval;

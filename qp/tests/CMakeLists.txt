@@ -6,3 +6,4 @@ fmpc_add_gtest(fmpc_qp_bench_cli_tests SOURCES test_bench_qp_cli.cpp LIBS fmpc::
                LABELS qp)
 target_compile_definitions(fmpc_qp_bench_cli_tests PRIVATE FMPC_EXE="$<TARGET_FILE:fmpc>")
 add_dependencies(fmpc_qp_bench_cli_tests fmpc)
+fmpc_add_gtest(fmpc_qp_hard_tests SOURCES test_hard.cpp LIBS fmpc::qp LABELS qp)

@@ -197,6 +197,8 @@ struct KnownOptions {
   double bound_active_fraction = 0.2;  //!< of the variables at a bound
   double parallel_fraction = 0;    //!< of rows replaced by near-parallel copies of others
   double scale = 1.0;              //!< magnitude of H
+  double parallel_eps = 1e-7;      //!< perturbation of the near-parallel copies
+  double row_scale_decades = 0;    //!< rows of A scaled by 10^U(-d, d)
 };
 
 inline KnownProblem known_problem(const KnownOptions& o, std::mt19937_64& rng) {
@@ -250,8 +252,9 @@ inline KnownProblem known_problem(const KnownOptions& o, std::mt19937_64& rng) {
       const int src = pick(rng);
       p.A.row(j) = p.A.row(src) * (0.5 + uni(rng));
       if (uni(rng) < 0.5)
-        for (int i = 0; i < n; ++i) p.A(j, i) += 1e-7 * g(rng);
+        for (int i = 0; i < n; ++i) p.A(j, i) += o.parallel_eps * g(rng) * p.A.row(src).norm() / std::sqrt(n);
     }
+    if (o.row_scale_decades > 0) p.A.row(j) *= std::pow(10.0, o.row_scale_decades * (2.0 * uni(rng) - 1.0));
     const double ax = p.A.row(j).dot(kp.xstar);
     if (j < n_active) {
       p.b(j) = ax;
