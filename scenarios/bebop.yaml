@@ -7,10 +7,11 @@
 # Not given by the paper, chosen here: the positions and the target triangle (Fig. 13 is not
 # legible in our copy), D = 0.5, noise 0.01 m, height 1 m, and the velocity limit 0.3 m/s: the
 # paper's +-0.03 m/s could not cover Fig. 15's 2-3 m paths in its ~40 s experiment.
+# With gamma = 1000 the formation error decays by about 30 % per 10 s here: 180 s of flight.
 name: three Bebops with a hovering anchor
 seed: 1
 dt: 0.1
-duration: 90
+duration: 180
 agents:
   - {position: [-1.8, -1.0, 1.0], displacement: [-1.5, 0.0, 0.0]}                    # green
   - {position: [1.5, -0.8, 1.0], displacement: [-0.75, -1.2, 0.0]}                   # blue

@@ -2,7 +2,8 @@
 # connectivity maintenance on, T = 0.1 s, k_d = 10, velocity limits [-5, 5], Hp = 15, Hu = 10.
 # The four start on the corners of a 2 m square centred on the column, at two heights, and take
 # the opposite corners at swapped heights, so every path passes the column and the others.
-# Not given by the paper, chosen here: the start and target positions, D = 0.5, E = 3.2,
+# Not given by the paper, chosen here: the start and target positions, D = 0.5, E = 3.5 (the target
+# square's 3-D diagonal is 2.87 m; the robust soft term acts within 0.5 m of E),
 # noise 0.01 m, lambda 10, gamma 1, sensing radius 5 m, duration 60 s.
 name: four quadcopters around a column
 seed: 1
@@ -26,6 +27,6 @@ controller:
   control_weight: 1
   velocity_limit: 5
   collision: {constraints: both, safety_distance: 0.5, gain: 10, plane: xy, sensing_radius: 5}
-  connectivity: {constraints: both, max_distance: 3.2, gain: 1}
+  connectivity: {constraints: both, max_distance: 3.5, gain: 1}
 noise: {position_stddev: 0.01}
 success: {formation_tolerance: 0.05}

@@ -24,6 +24,7 @@ RunResult run_one(const Scenario& scenario, bool keep_solve_times) {
   r.min_agent_distance = s.min_agent_distance.value_or(0.0);
   r.min_obstacle_clearance = s.min_obstacle_clearance;
   r.command_roughness = s.command_roughness;
+  r.final_formation_error = s.final_formation_error;
   r.final_time = s.final_time;
   r.path_length = s.path_length;
   if (keep_solve_times)
@@ -101,7 +102,7 @@ std::string num(double v, const char* f = "%.4g") {
 
 Scenario base(const ExperimentOptions& o, const std::string& file) {
   Scenario s = load_scenario(o.scenarios + "/" + file);
-  s.success.stop_when_settled = true;
+  s.success.stop_when_settled = true;  // docs/simulation.md: stop once converged and settled
   return s;
 }
 
@@ -152,12 +153,12 @@ std::string experiment_table1(const ExperimentOptions& o) {
 
   std::ostringstream csv;
   csv << "formulation,agents,architecture,constraints,runs,successes,success_rate,paper_success_rate,"
-         "collision_free_rate,converged_rate,median_min_distance,median_roughness,median_time\n";
+         "collision_free_rate,converged_rate,median_min_distance,median_roughness,median_time,median_final_error\n";
   std::vector<double> rate(cells.size());
   for (size_t ci = 0; ci < cells.size(); ++ci) {
     const Cell& c = cells[ci];
     int ok = 0, free = 0, conv = 0;
-    std::vector<double> mind, rough, time;
+    std::vector<double> mind, rough, time, ferr;
     for (int r = 0; r < runs; ++r) {
       const RunResult& x = results[ci * static_cast<size_t>(runs) + static_cast<size_t>(r)];
       ok += x.success;
@@ -166,13 +167,14 @@ std::string experiment_table1(const ExperimentOptions& o) {
       mind.push_back(x.min_agent_distance);
       rough.push_back(x.command_roughness);
       time.push_back(x.final_time);
+      ferr.push_back(x.final_formation_error);
     }
     rate[ci] = 100.0 * ok / runs;
     const auto paper = paper_table1(c.agents, c.architecture, c.constraints);
     csv << to_string(c.formulation) << ',' << c.agents << ',' << to_string(c.architecture) << ',' << to_string(c.constraints)
         << ',' << runs << ',' << ok << ',' << num(rate[ci], "%.1f") << ',' << (paper ? num(*paper, "%.1f") : "") << ','
         << num(100.0 * free / runs, "%.1f") << ',' << num(100.0 * conv / runs, "%.1f") << ',' << num(median(mind), "%.4f")
-        << ',' << num(median(rough), "%.4f") << ',' << num(median(time), "%.2f") << '\n';
+        << ',' << num(median(rough), "%.4f") << ',' << num(median(time), "%.2f") << ',' << num(median(ferr), "%.4f") << '\n';
   }
   write_csv(o, "table1.csv", csv.str());
 

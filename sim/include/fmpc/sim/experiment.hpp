@@ -21,6 +21,7 @@ struct RunResult {
   double min_agent_distance = 0.0;      //!< [m]
   std::optional<double> min_obstacle_clearance;
   double command_roughness = 0.0;       //!< [m/s]
+  double final_formation_error = 0.0;   //!< [m]
   double final_time = 0.0;              //!< [s] (early stop once settled)
   std::vector<double> path_length;      //!< (n) [m]
   std::vector<float> solve_us;          //!< every controlled quadcopter-step [us] (if asked)

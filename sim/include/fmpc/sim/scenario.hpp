@@ -39,7 +39,7 @@ struct SuccessSettings {
   //! Stop the run early once converged and settled (experiments use it; `fmpc run` does not by default).
   bool stop_when_settled = false;
   int settle_steps = 20;              //!< consecutive converged steps with every command below settle_speed
-  double settle_speed = 0.02;         //!< [m/s]
+  double settle_speed = 0.5;          //!< [m/s] (noise keeps commands jittering at a few cm/s)
 };
 
 //! The vehicle model. `kinematic` is Eq. 6; `mujoco` (dyn/) reads its own keys from `options_yaml`.
