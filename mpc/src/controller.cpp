@@ -1,7 +1,21 @@
-// STUB so that the simulator can be developed: an unconstrained consensus law (Eq. 4), clipped.
-// Replaced by the MPC of Sec. 3 / Appendix A (issue 2, controller helper).
+// The MPC of one quadcopter: Sec. 3 and Appendix A of the paper (formulation: paper) and the
+// robust formulation of issue 2 (formulation: robust, the default). See docs/controller.md.
+//
+// Per step: neighbour predictions (Eq. 13 / shifted plans / static, Sec. 4.1.1) -> reference
+// (Eq. 11-17 or Eq. 33) -> H, f (A.9-A.10, Kronecker structure) -> soft terms (Eq. 26-28, 30-32
+// convexified, or the robust per-step fading potentials) -> hard rows (Eq. 25, 29, or buffered
+// Voronoi cells, inscribed connectivity polytopes; workspace box) -> unconstrained optimum (A.12)
+// and, if it violates a bound or a row, the QP on the screened rows -> relaxed QP -> fallback.
 #include <fmpc/mpc/controller.hpp>
+#include <fmpc/mpc/terms.hpp>
+#include <fmpc/qp/solver.hpp>
 
+#include <Eigen/Cholesky>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <sstream>
 #include <stdexcept>
 
 namespace fmpc {
@@ -15,61 +29,869 @@ const char* to_string(StepStatus s) {
   return "?";
 }
 
-struct Controller::Impl {
-  ControllerSettings settings;
-  FormationData formation;
-  StepOutput out;
-  std::vector<Eigen::Vector3d> plan, predicted;
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kRowTolerance = 1e-7;   //!< [m] a row counts as violated beyond this
+constexpr double kScreenDistance = 0.3;  //!< [m] rows with less slack at the linearisation are handed over
+constexpr double kSlackLinear = 1e4;     //!< relaxed QP: linear penalty per slack [1/m]
+constexpr double kSlackQuadratic = 1e6;  //!< relaxed QP: quadratic penalty per slack [1/m^2]
+constexpr int kMaxScreenPasses = 12;
+
+//! a' x(k+t+1|k) <= b: one hard row on one predicted position (robust rows, workspace).
+struct StepRow {
+  int t = 0;
+  int group = 0;  //!< slack group in the relaxed QP
+  Eigen::Vector3d a = Eigen::Vector3d::Zero();
+  double b = 0.0;
 };
 
-Controller::Controller(const ControllerSettings& settings, const FormationData& formation)
-    : impl_(std::make_unique<Impl>()) {
+//! Connectivity polytope of one link at one step: the fixed normals n_k, n_k'(x - center) <= h.
+struct ConnBlock {
+  int t = 0;
+  int group = 0;
+  Eigen::Vector3d center = Eigen::Vector3d::Zero();
+};
+
+//! Another quadcopter as predicted by this one.
+struct Other {
+  std::int32_t id = -1;
+  int neighbour = -1;          //!< index in FormationData::neighbours, -1 if not a graph neighbour
+  bool has_plan = false;       //!< predicted along a shared plan (distributed)
+  bool avoid = false;          //!< within the sensing radius
+  double plan_stamp = 0.0;
+  Eigen::Vector3d now = Eigen::Vector3d::Zero();  //!< x_j(k) estimate [m]
+  Eigen::Matrix3Xd Y;          //!< (3 x Hp) predicted x_j(k+1..k+Hp|k) [m] (Eq. 21)
+};
+
+//! The 26 directions of {-1,0,1}^3 \ 0, normalised, and their covering angle (max over unit
+//! vectors of the angle to the nearest direction), so that {x : n_k'x <= R cos(beta)} lies in the
+//! ball of radius R.
+struct NormalSet {
+  std::array<Eigen::Vector3d, 26> n;
+  double cos_beta = 1.0;
+  NormalSet() {
+    int c = 0;
+    for (int i = -1; i <= 1; ++i)
+      for (int j = -1; j <= 1; ++j)
+        for (int k = -1; k <= 1; ++k)
+          if (i || j || k) n[c++] = Eigen::Vector3d(i, j, k).normalized();
+    // Covering angle by a dense Fibonacci sampling of the sphere, plus a safety of 0.01 rad.
+    const int samples = 40000;
+    double worst = 1.0;
+    for (int s = 0; s < samples; ++s) {
+      const double zc = 1.0 - 2.0 * (s + 0.5) / samples;
+      const double r = std::sqrt(std::max(0.0, 1.0 - zc * zc));
+      const double phi = s * 2.399963229728653;
+      const Eigen::Vector3d d(r * std::cos(phi), r * std::sin(phi), zc);
+      double best = -1.0;
+      for (const auto& v : n) best = std::max(best, v.dot(d));
+      worst = std::min(worst, best);
+    }
+    cos_beta = std::cos(std::acos(worst) + 0.01);
+  }
+};
+const NormalSet& normals() {
+  static const NormalSet set;
+  return set;
+}
+
+[[noreturn]] void fail_formation(const std::string& field, const std::string& value, const std::string& problem) {
+  throw std::invalid_argument("formation." + field + ": " + value + " " + problem);
+}
+
+std::string vec_str(const Eigen::Vector3d& v) {
+  std::ostringstream s;
+  s << "(" << v.x() << ", " << v.y() << ", " << v.z() << ")";
+  return s.str();
+}
+
+void validate_formation(const ControllerSettings& s, const FormationData& f) {
+  if (f.id < 0) fail_formation("id", std::to_string(f.id), "must not be negative");
+  if (!f.displacement.allFinite()) fail_formation("displacement", vec_str(f.displacement), "must be finite");
+  if (static_cast<int>(f.neighbours.size()) > s.max_neighbours)
+    fail_formation("neighbours", std::to_string(f.neighbours.size()),
+                   "exceed controller.max_neighbours (" + std::to_string(s.max_neighbours) + ")");
+  for (size_t a = 0; a < f.neighbours.size(); ++a) {
+    const auto& n = f.neighbours[a];
+    const std::string field = "neighbours[" + std::to_string(a) + "]";
+    if (n.id < 0) fail_formation(field + ".id", std::to_string(n.id), "must not be negative");
+    if (n.id == f.id) fail_formation(field + ".id", std::to_string(n.id), "is the quadcopter itself");
+    for (size_t b = 0; b < a; ++b)
+      if (f.neighbours[b].id == n.id) fail_formation(field + ".id", std::to_string(n.id), "is listed twice");
+    if (!n.displacement.allFinite()) fail_formation(field + ".displacement", vec_str(n.displacement), "must be finite");
+  }
+  if (s.reference == ReferenceKind::kPredefined && f.predefined_reference.empty())
+    fail_formation("predefined_reference", "[]", "must not be empty with controller.reference = predefined");
+  for (size_t k = 0; k < f.predefined_reference.size(); ++k)
+    if (!f.predefined_reference[k].allFinite())
+      fail_formation("predefined_reference[" + std::to_string(k) + "]", vec_str(f.predefined_reference[k]), "must be finite");
+}
+
+// Capacities of the QP handed to the solver, from the settings.
+struct Capacity {
+  int others, step_rows, links, explicit_rows, conn_blocks, groups, n_max, m_max;
+  explicit Capacity(const ControllerSettings& s) {
+    const int hp = s.prediction_horizon;
+    others = s.max_neighbours + s.max_sensed;
+    step_rows = hp * (others + s.max_obstacles) + 6 * hp;
+    links = s.max_neighbours;
+    explicit_rows = others + s.max_obstacles + links;
+    conn_blocks = hp * links;
+    groups = others + s.max_obstacles + links + 1;
+    n_max = 3 * s.control_horizon + groups;
+    m_max = std::min(step_rows + explicit_rows + conn_blocks * 26, 2000);
+  }
+};
+
+}  // namespace
+
+struct Controller::Impl {
+  ControllerSettings s;
+  FormationData fm;
+  terms::Horizon hz;
+  int hp = 0, hu = 0, n = 0;
+  double T = 0.0;
+  std::int32_t agent_id = -1;
+  Eigen::Vector3d mask_col = Eigen::Vector3d::Ones();  //!< collision mask (x-y mode: 1 1 0)
+  Eigen::VectorXd weight_mask;  //!< (Hp) 1 from step Hw on (Eq. 7), 0 before
+  Eigen::MatrixXd G;            //!< (Hu x Hu) Lhat' Lambda_1 Lhat
+  double cos_beta = 1.0;
+
+  // Plans, keyed by their stamps (second pass at the same time reuses `committed`).
+  struct PlanSlot {
+    bool valid = false;
+    double stamp = 0.0;
+    Eigen::VectorXd U;  //!< (3Hu)
+  };
+  PlanSlot committed, current;
+
+  // Per-step buffers (sized at setup).
+  std::vector<Other> others;
+  int n_others = 0;
+  Eigen::Matrix3Xd sumZ, w, Xlin, Xlin_cur, X, q, M, suffix, e0, scratch3;
+  Eigen::VectorXd Ulin, Ulin_cur, U, Uunc, f, lb, ub, grad, fq, lbq, ubq, xq;
+  Eigen::MatrixXd H, Hq;
+  Eigen::LLT<Eigen::MatrixXd> llt;
+  std::vector<StepRow> rows;
+  int n_rows = 0;
+  std::vector<ConnBlock> conn;
+  int n_conn = 0;
+  Eigen::MatrixXd Aexp;         //!< (cap x 3Hu) explicit rows (Eq. 25, 29)
+  Eigen::VectorXd bexp;
+  std::vector<int> exp_group;
+  int n_exp = 0;
+  // Rows handed to the solver.
+  Eigen::MatrixXd Aq;
+  Eigen::VectorXd bq;
+  std::vector<int> sel_kind, sel_index, sel_group;  //!< kind 0 step row, 1 explicit, 2 conn (block*26+k)
+  int m_sel = 0, max_m = 0;
+  std::vector<char> step_in, exp_in, conn_in;
+  std::vector<int> slot_of_group;
+  int n_groups = 0, n_slots = 0;
+  qp::Solver solver;
+
+  std::vector<Eigen::Vector3d> plan_out, predicted_out;
+  StepOutput out;
+  QpSink* sink = nullptr;
+
+  Impl(const ControllerSettings& settings, const FormationData& formation);
+
+  void shifted(const PlanSlot& slot, double time, Eigen::Ref<Eigen::VectorXd> dst) const {
+    if (!slot.valid) {
+      dst.setZero();
+      return;
+    }
+    const long shift = std::max(0L, std::lround((time - slot.stamp) / T));
+    for (int k = 0; k < hu; ++k) dst.segment<3>(3 * k) = slot.U.segment<3>(3 * std::min<long>(k + shift, hu - 1));
+  }
+  Eigen::Vector3d masked(const Eigen::Vector3d& v) const { return mask_col.cwiseProduct(v); }
+  double plane_distance(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const { return masked(a - b).norm(); }
+
+  void gather(const StepInput& in);
+  void add_row(int t, int group, const Eigen::Vector3d& a, double b) {
+    if (n_rows >= static_cast<int>(rows.size())) return;
+    rows[n_rows++] = StepRow{t, group, a, b};
+  }
+  void build_rows_and_soft(const StepInput& in, const Eigen::Vector3d& x0);
+  double row_value(int kind, int index, const Eigen::Ref<const Eigen::VectorXd>& Uv) const;
+  void select(int kind, int index, int group);
+  int add_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv, bool relaxed);
+  bool solve_screened(bool relaxed, bool screen, int& iterations);
+  void write_row(int r, int kind, int index, const Eigen::Vector3d& x0);
+  void assign_slot(int r, int group);
+  Eigen::Vector3d x0_cache = Eigen::Vector3d::Zero();
+  void emit(double time, bool relaxed, const char* status);
+  void select_all();
+  void select_near(const Eigen::Ref<const Eigen::Matrix3Xd>& Xref);
+  void clear_selection();
+  void enter_relaxed();
+  void finish(const Eigen::Vector3d& x0, double time);
+  bool relaxed_active = false;
+};
+
+Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& formation)
+    : s(settings), fm(formation),
+      hz(settings.prediction_horizon, settings.control_horizon, settings.period),
+      hp(settings.prediction_horizon), hu(settings.control_horizon), n(3 * settings.control_horizon),
+      T(settings.period), agent_id(formation.id), llt(3 * settings.control_horizon),
+      solver(Capacity(settings).n_max, Capacity(settings).m_max) {
+  const Capacity cap(settings);
+  if (s.collision.plane == Plane::kXY) mask_col = Eigen::Vector3d(1.0, 1.0, 0.0);
+  weight_mask = Eigen::VectorXd::Zero(hp);
+  for (int t = 0; t < hp; ++t) weight_mask(t) = (t + 1 >= s.first_penalized_step) ? 1.0 : 0.0;  // Eq. 7: from Hw
+  G = hz.lhat.transpose() * weight_mask.asDiagonal() * hz.lhat;
+  cos_beta = normals().cos_beta;
+  committed.U = Eigen::VectorXd::Zero(n);
+  current.U = Eigen::VectorXd::Zero(n);
+  others.resize(cap.others);
+  for (auto& o : others) o.Y = Eigen::Matrix3Xd::Zero(3, hp);
+  sumZ = w = Xlin = Xlin_cur = X = q = Eigen::Matrix3Xd::Zero(3, hp);
+  M = suffix = Eigen::Matrix3Xd::Zero(3, 3 * hp);
+  e0 = scratch3 = Eigen::Matrix3Xd::Zero(3, hp);
+  Ulin = Ulin_cur = U = Uunc = f = lb = ub = grad = Eigen::VectorXd::Zero(n);
+  for (int k = 0; k < hu; ++k) {
+    lb.segment<3>(3 * k) = s.velocity_min;  // A.16-A.17 as box bounds
+    ub.segment<3>(3 * k) = s.velocity_max;
+  }
+  H = Eigen::MatrixXd::Zero(n, n);
+  rows.resize(cap.step_rows);
+  conn.resize(cap.conn_blocks);
+  Aexp = Eigen::MatrixXd::Zero(cap.explicit_rows, n);
+  bexp = Eigen::VectorXd::Zero(cap.explicit_rows);
+  exp_group.assign(cap.explicit_rows, 0);
+  step_in.assign(cap.step_rows, 0);
+  exp_in.assign(cap.explicit_rows, 0);
+  conn_in.assign(conn.size() * 26, 0);
+  n_groups = cap.groups;
+  slot_of_group.assign(n_groups, -1);
+  max_m = cap.m_max;
+  const int n_max = cap.n_max;
+  Aq = Eigen::MatrixXd::Zero(max_m, n_max);
+  bq = Eigen::VectorXd::Zero(max_m);
+  sel_kind.assign(max_m, 0);
+  sel_index.assign(max_m, 0);
+  sel_group.assign(max_m, 0);
+  Hq = Eigen::MatrixXd::Zero(n_max, n_max);
+  fq = lbq = ubq = xq = Eigen::VectorXd::Zero(n_max);
+  plan_out.assign(hu, Eigen::Vector3d::Zero());
+  predicted_out.assign(hp, Eigen::Vector3d::Zero());
+}
+
+// Neighbour predictions: Eq. 13 (first_input), shifted shared plans (plan), static (Sec. 4.1.1).
+void Controller::Impl::gather(const StepInput& in) {
+  n_others = 0;
+  const int cap = static_cast<int>(others.size());
+  const bool distributed = s.architecture == Architecture::kDistributed;
+  for (const AgentMessage& m : in.messages) {
+    if (m.id == agent_id || n_others >= cap) continue;
+    bool duplicate = false;
+    for (int o = 0; o < n_others; ++o) duplicate |= others[o].id == m.id;
+    if (duplicate) continue;
+    Other& o = others[n_others];
+    o.id = m.id;
+    o.neighbour = -1;
+    for (size_t a = 0; a < fm.neighbours.size(); ++a)
+      if (fm.neighbours[a].id == m.id) o.neighbour = static_cast<int>(a);
+    const int len = std::clamp<int>(m.plan_length, 0, kMaxHorizon);
+    o.has_plan = distributed && len > 0;
+    o.plan_stamp = m.plan_stamp;
+    auto plan_at = [&](long idx) -> const Eigen::Vector3d& { return m.plan[std::clamp<long>(idx, 0, len - 1)]; };
+    // Position now: extrapolate a stale position along the plan.
+    o.now = m.position;
+    if (len > 0 && m.stamp < in.time - 1e-9) {
+      const long stale = std::lround((in.time - m.stamp) / T);
+      const long offset = std::lround((m.stamp - m.plan_stamp) / T);
+      for (long k = 0; k < stale; ++k) o.now += T * plan_at(offset + k);
+    }
+    if (!o.now.allFinite()) continue;
+    if (o.has_plan && s.neighbour_prediction == NeighbourPrediction::kPlan) {
+      const long shift = std::lround((in.time - m.plan_stamp) / T);
+      Eigen::Vector3d x = o.now;
+      for (int t = 0; t < hp; ++t) {
+        x += T * plan_at(shift + t);
+        o.Y.col(t) = x;
+      }
+    } else if (o.has_plan) {
+      // Eq. 13: the latest received first input u_j*(k-1|k-1) held over the horizon.
+      for (int t = 0; t < hp; ++t) o.Y.col(t) = o.now + (t + 1) * T * m.plan[0];
+    } else {
+      for (int t = 0; t < hp; ++t) o.Y.col(t) = o.now;  // Sec. 4.1.1: static neighbour
+    }
+    if (!o.Y.allFinite()) continue;
+    o.avoid = plane_distance(o.now, in.position) <= s.collision.sensing_radius;
+    ++n_others;
+  }
+  for (const SensedAgent& a : in.sensed) {
+    if (a.id == agent_id || n_others >= cap || !a.position.allFinite()) continue;
+    bool known = false;
+    for (int o = 0; o < n_others; ++o) known |= others[o].id == a.id;
+    if (known) continue;
+    if (plane_distance(a.position, in.position) > s.collision.sensing_radius) continue;
+    Other& o = others[n_others++];
+    o.id = a.id;
+    o.neighbour = -1;
+    o.has_plan = false;
+    o.avoid = true;
+    o.now = a.position;
+    for (int t = 0; t < hp; ++t) o.Y.col(t) = a.position;
+  }
+}
+
+Controller::Controller(const ControllerSettings& settings, const FormationData& formation) {
   settings.validate();
-  impl_->settings = settings;
-  impl_->formation = formation;
-  impl_->plan.assign(settings.control_horizon, Eigen::Vector3d::Zero());
-  impl_->predicted.assign(settings.prediction_horizon, Eigen::Vector3d::Zero());
+  validate_formation(settings, formation);
+  impl_ = std::make_unique<Impl>(settings, formation);
 }
 Controller::~Controller() = default;
 Controller::Controller(Controller&&) noexcept = default;
 Controller& Controller::operator=(Controller&&) noexcept = default;
 
+void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vector3d& x0) {
+  const auto& col = s.collision;
+  const auto& con = s.connectivity;
+  const bool col_hard = col.constraints == ConstraintMode::kHard || col.constraints == ConstraintMode::kBoth;
+  const bool col_soft = col.constraints == ConstraintMode::kSoft || col.constraints == ConstraintMode::kBoth;
+  const bool con_hard = con.constraints == ConstraintMode::kHard || con.constraints == ConstraintMode::kBoth;
+  const bool con_soft = con.constraints == ConstraintMode::kSoft || con.constraints == ConstraintMode::kBoth;
+  const bool planar = col.plane == Plane::kXY;
+  const Eigen::Vector3d full = Eigen::Vector3d::Ones();
+  const double D = col.safety_distance, E = con.max_distance;
+  const double eps_col = std::min(0.1 * D, 0.5 * col.soft_range);
+  const double eps_con = std::min(0.1 * D, 0.5 * con.soft_range);
+  const double per_step_scale = 1.0 / hp;  // per-step potentials averaged over the horizon
+  const int base_obstacle = static_cast<int>(others.size());
+  const int base_link = base_obstacle + s.max_obstacles;
+  const int workspace_group = n_groups - 1;
+  n_rows = n_conn = n_exp = 0;
+  q.setZero();
+  M.setZero();
+  bool any_per_step_soft = false;
+
+  auto add_explicit = [&](int group, double sign, double rhs) {
+    // sign * grad' U <= rhs, grad in `grad`.
+    if (n_exp >= Aexp.rows()) return;
+    Aexp.row(n_exp) = sign * grad.transpose();
+    bexp(n_exp) = rhs;
+    exp_group[n_exp] = group;
+    ++n_exp;
+  };
+  auto own_plan_for = [&](const Other& o) -> const Eigen::Matrix3Xd& {
+    // Pair the neighbour's plan with our plan of the same stamp (second pass), else the committed.
+    if (current.valid && std::abs(current.stamp - o.plan_stamp) < 1e-9 && current.stamp >= in.time - 1e-9)
+      return Xlin_cur;
+    return Xlin;
+  };
+
+  // Collision with other quadcopters.
+  for (int i = 0; i < n_others; ++i) {
+    const Other& o = others[i];
+    if (!o.avoid) continue;
+    Eigen::Vector3d away = masked(x0 - o.now);
+    if (away.norm() < 1e-9) away = Eigen::Vector3d::UnitX();
+    away.normalize();
+    if (col.form == DistanceForm::kAveraged) {
+      for (int t = 0; t < hp; ++t) e0.col(t) = masked(x0 - o.Y.col(t));  // P_X x_i(k) - Y_j (Eq. 23)
+      if (col_soft)
+        terms::add_averaged_soft(hz, terms::Limit::kCollision, e0, mask_col, D, col.gain, col.soft_range, eps_col, H, f, grad);
+      if (col_hard) {
+        // Eq. 25: delta_bar^2 >= (D + margin)^2, i.e. -grad'U <= ||e0||^2/Hp - (D + margin)^2.
+        const double v = terms::linearised_average_distance(hz, e0, grad);
+        const double r = D + col.margin;
+        add_explicit(i, -1.0, v - r * r);
+      }
+    } else {
+      const Eigen::Matrix3Xd& own = own_plan_for(o);
+      if (col_soft) {
+        if (o.has_plan) {
+          terms::accumulate_per_step_soft(terms::Limit::kCollision, x0, Xlin, o.Y, mask_col, D, col.gain,
+                                          col.soft_range, eps_col, per_step_scale, away, q, M);
+        } else {
+          for (int t = 0; t < hp; ++t) scratch3.col(t) = o.now;
+          terms::accumulate_per_step_soft(terms::Limit::kCollision, x0, Xlin, scratch3, mask_col, D, col.gain,
+                                          col.soft_range, eps_col, per_step_scale, away, q, M);
+        }
+        any_per_step_soft = true;
+      }
+      if (col_hard) {
+        const double half = 0.5 * (D + col.margin);
+        if (o.has_plan) {
+          // Buffered Voronoi cell per step: plane through the midpoint of both previous plans.
+          for (int t = 0; t < hp; ++t) {
+            Eigen::Vector3d d = masked(own.col(t) - o.Y.col(t));
+            const double dn = d.norm();
+            d = dn > 1e-9 ? Eigen::Vector3d(d / dn) : away;
+            const Eigen::Vector3d mid = 0.5 * (own.col(t) + o.Y.col(t));
+            add_row(t, i, -d, -d.dot(mid) - half);  // d'(x - mid) >= (D + margin)/2
+          }
+        } else {
+          // Classic buffered Voronoi cell from both current positions, held for every step.
+          const Eigen::Vector3d mid = 0.5 * (x0 + o.now);
+          for (int t = 0; t < hp; ++t) add_row(t, i, -away, -away.dot(mid) - half);
+        }
+      }
+    }
+  }
+
+  // Obstacles (Assumption 4: through the nearest point), nearest first up to the capacity.
+  const int n_obs = std::min<int>(static_cast<int>(in.obstacles.size()), s.max_obstacles);
+  for (int k = 0; k < n_obs; ++k) {
+    const Obstacle& ob = in.obstacles[k];
+    const int group = base_obstacle + k;
+    const Eigen::Vector3d c0 = nearest_point(ob, x0, planar);
+    Eigen::Vector3d away = masked(x0 - c0);
+    if (away.norm() < 1e-9) {
+      const Eigen::Vector3d centre = ob.type == Obstacle::Type::kBox ? Eigen::Vector3d(0.5 * (ob.min + ob.max)) : ob.center;
+      away = masked(x0 - centre);
+      if (away.norm() < 1e-9) away = Eigen::Vector3d::UnitX();
+    }
+    away.normalize();
+    if (col.form == DistanceForm::kAveraged) {
+      for (int t = 0; t < hp; ++t) e0.col(t) = masked(x0 - c0);
+      if (col_soft)
+        terms::add_averaged_soft(hz, terms::Limit::kCollision, e0, mask_col, D, col.gain, col.soft_range, eps_col, H, f, grad);
+      if (col_hard) {
+        const double v = terms::linearised_average_distance(hz, e0, grad);
+        const double r = D + col.margin;
+        add_explicit(group, -1.0, v - r * r);
+      }
+    } else {
+      for (int t = 0; t < hp; ++t) scratch3.col(t) = nearest_point(ob, Xlin.col(t), planar);
+      if (col_soft) {
+        terms::accumulate_per_step_soft(terms::Limit::kCollision, x0, Xlin, scratch3, mask_col, D, col.gain,
+                                        col.soft_range, eps_col, per_step_scale, away, q, M);
+        any_per_step_soft = true;
+      }
+      if (col_hard) {
+        for (int t = 0; t < hp; ++t) {
+          Eigen::Vector3d d = masked(Xlin.col(t) - scratch3.col(t));
+          const double dn = d.norm();
+          d = dn > 1e-9 ? Eigen::Vector3d(d / dn) : away;
+          // Tangent plane at the nearest point: d'(x - c) >= D + margin.
+          add_row(t, group, -d, -d.dot(scratch3.col(t)) - (D + col.margin));
+        }
+      }
+    }
+  }
+
+  // Connectivity with every graph neighbour heard from (3-D distance).
+  int link = 0;
+  for (int i = 0; i < n_others && link < s.max_neighbours; ++i) {
+    const Other& o = others[i];
+    if (o.neighbour < 0) continue;
+    const int group = base_link + link++;
+    Eigen::Vector3d towards = o.now - x0;
+    if (towards.norm() < 1e-9) towards = Eigen::Vector3d::UnitX();
+    towards.normalize();
+    if (con.form == DistanceForm::kAveraged) {
+      for (int t = 0; t < hp; ++t) e0.col(t) = x0 - o.Y.col(t);
+      if (con_soft)
+        terms::add_averaged_soft(hz, terms::Limit::kConnectivity, e0, full, E, con.gain, con.soft_range, eps_con, H, f, grad);
+      if (con_hard) {
+        // Eq. 29: delta_bar^2 <= E^2.
+        const double v = terms::linearised_average_distance(hz, e0, grad);
+        add_explicit(group, 1.0, E * E - v);
+      }
+    } else {
+      const Eigen::Matrix3Xd& own = own_plan_for(o);
+      if (con_soft) {
+        if (o.has_plan) {
+          terms::accumulate_per_step_soft(terms::Limit::kConnectivity, x0, Xlin, o.Y, full, E, con.gain,
+                                          con.soft_range, eps_con, per_step_scale, -towards, q, M);
+        } else {
+          for (int t = 0; t < hp; ++t) scratch3.col(t) = o.now;
+          terms::accumulate_per_step_soft(terms::Limit::kConnectivity, x0, Xlin, scratch3, full, E, con.gain,
+                                          con.soft_range, eps_con, per_step_scale, -towards, q, M);
+        }
+        any_per_step_soft = true;
+      }
+      if (con_hard) {
+        for (int t = 0; t < hp && n_conn < static_cast<int>(conn.size()); ++t) {
+          ConnBlock& b = conn[n_conn++];
+          b.t = t;
+          b.group = group;
+          b.center = o.has_plan ? Eigen::Vector3d(0.5 * (own.col(t) + o.Y.col(t))) : Eigen::Vector3d(0.5 * (x0 + o.now));
+        }
+      }
+    }
+  }
+
+  // Workspace box (Sec. 4.3) on every predicted position.
+  if (s.workspace.enabled) {
+    for (int t = 0; t < hp; ++t)
+      for (int a = 0; a < 3; ++a) {
+        add_row(t, workspace_group, Eigen::Vector3d::Unit(a), s.workspace.max(a));
+        add_row(t, workspace_group, -Eigen::Vector3d::Unit(a), -s.workspace.min(a));
+      }
+  }
+
+  if (any_per_step_soft) {
+    hz.add_kron_blocks(M, 1.0, H, suffix);
+    hz.transpose_apply(q, f, 1.0, true);
+  }
+}
+
+double Controller::Impl::row_value(int kind, int index, const Eigen::Ref<const Eigen::VectorXd>& Uv) const {
+  // Violation (> 0 violated) of one candidate row at the input sequence whose positions are in X.
+  switch (kind) {
+    case 0: {
+      const StepRow& r = rows[index];
+      return r.a.dot(X.col(r.t)) - r.b;
+    }
+    case 1: return Aexp.row(index).dot(Uv) - bexp(index);
+    default: {
+      const ConnBlock& b = conn[index / 26];
+      const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
+      return normals().n[index % 26].dot(X.col(b.t) - b.center) - h;
+    }
+  }
+}
+
+void Controller::Impl::write_row(int r, int kind, int index, const Eigen::Vector3d& x0) {
+  Aq.row(r).setZero();
+  switch (kind) {
+    case 0: {
+      // a' (x0 + T sum_s Lhat(t,s) u_s) <= b.
+      const StepRow& row = rows[index];
+      for (int sidx = 0; sidx < hu; ++sidx) Aq.block<1, 3>(r, 3 * sidx) = (T * hz.lhat(row.t, sidx)) * row.a.transpose();
+      bq(r) = row.b - row.a.dot(x0);
+      break;
+    }
+    case 1:
+      Aq.row(r).head(n) = Aexp.row(index);
+      bq(r) = bexp(index);
+      break;
+    default: {
+      const ConnBlock& b = conn[index / 26];
+      const Eigen::Vector3d& a = normals().n[index % 26];
+      const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
+      for (int sidx = 0; sidx < hu; ++sidx) Aq.block<1, 3>(r, 3 * sidx) = (T * hz.lhat(b.t, sidx)) * a.transpose();
+      bq(r) = h + a.dot(b.center) - a.dot(x0);
+      break;
+    }
+  }
+}
+
+void Controller::Impl::assign_slot(int r, int group) {
+  if (slot_of_group[group] < 0) slot_of_group[group] = n_slots++;
+  Aq(r, n + slot_of_group[group]) = -1.0;
+}
+
+void Controller::Impl::select(int kind, int index, int group) {
+  if (m_sel >= max_m) return;
+  char& flag = kind == 0 ? step_in[index] : kind == 1 ? exp_in[index] : conn_in[index];
+  if (flag) return;
+  flag = 1;
+  sel_kind[m_sel] = kind;
+  sel_index[m_sel] = index;
+  sel_group[m_sel] = group;
+  write_row(m_sel, kind, index, x0_cache);
+  ++m_sel;
+}
+
+int Controller::Impl::add_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv, bool relaxed) {
+  // Every candidate row is checked at Uv (positions in X); violated ones join the solver's set.
+  // In the relaxed QP a row of a group that has a slack is satisfied up to that slack.
+  const int before = m_sel;
+  auto allowed = [&](int group) {
+    if (!relaxed || slot_of_group[group] < 0) return kRowTolerance;
+    return kRowTolerance + std::max(0.0, xq(n + slot_of_group[group]));
+  };
+  for (int i = 0; i < n_rows; ++i)
+    if (!step_in[i] && row_value(0, i, Uv) > allowed(rows[i].group)) select(0, i, rows[i].group);
+  for (int i = 0; i < n_exp; ++i)
+    if (!exp_in[i] && row_value(1, i, Uv) > allowed(exp_group[i])) select(1, i, exp_group[i]);
+  const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
+  for (int bi = 0; bi < n_conn; ++bi) {
+    const ConnBlock& b = conn[bi];
+    if ((X.col(b.t) - b.center).norm() <= h) continue;  // inside the inscribed ball: every face holds
+    for (int k = 0; k < 26; ++k)
+      if (!conn_in[bi * 26 + k] && row_value(2, bi * 26 + k, Uv) > allowed(b.group)) select(2, bi * 26 + k, b.group);
+  }
+  return m_sel - before;
+}
+
+void Controller::Impl::clear_selection() {
+  for (int r = 0; r < m_sel; ++r) {
+    const int k = sel_kind[r], i = sel_index[r];
+    (k == 0 ? step_in[i] : k == 1 ? exp_in[i] : conn_in[i]) = 0;
+  }
+  m_sel = 0;
+  for (int g = 0; g < n_groups; ++g) slot_of_group[g] = -1;
+  n_slots = 0;
+  relaxed_active = false;
+}
+
+void Controller::Impl::select_all() {
+  for (int i = 0; i < n_rows; ++i) select(0, i, rows[i].group);
+  for (int i = 0; i < n_exp; ++i) select(1, i, exp_group[i]);
+  for (int bi = 0; bi < n_conn; ++bi)
+    for (int k = 0; k < 26; ++k) select(2, bi * 26 + k, conn[bi].group);
+}
+
+void Controller::Impl::select_near(const Eigen::Ref<const Eigen::Matrix3Xd>& Xref) {
+  // Screening: rows within kScreenDistance of activity at the linearisation positions.
+  X = Xref;
+  for (int i = 0; i < n_rows; ++i)
+    if (row_value(0, i, U) > -kScreenDistance) select(0, i, rows[i].group);
+  for (int i = 0; i < n_exp; ++i) select(1, i, exp_group[i]);  // few (Eq. 25, 29): all of them
+  const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
+  for (int bi = 0; bi < n_conn; ++bi) {
+    const ConnBlock& b = conn[bi];
+    if ((X.col(b.t) - b.center).norm() <= h - kScreenDistance) continue;
+    for (int k = 0; k < 26; ++k)
+      if (row_value(2, bi * 26 + k, U) > -kScreenDistance) select(2, bi * 26 + k, b.group);
+  }
+}
+
+void Controller::Impl::enter_relaxed() {
+  relaxed_active = true;
+  const int n_max = static_cast<int>(Hq.rows());
+  Hq.setZero();
+  Hq.topLeftCorner(n, n) = H;
+  for (int g = n; g < n_max; ++g) Hq(g, g) = kSlackQuadratic;
+  fq.head(n) = f;
+  fq.tail(n_max - n).setConstant(kSlackLinear);
+  lbq.head(n) = lb;
+  ubq.head(n) = ub;
+  lbq.tail(n_max - n).setZero();
+  ubq.tail(n_max - n).setConstant(kInf);
+  xq.setZero();
+}
+
+bool Controller::Impl::solve_screened(bool relaxed, bool screen, int& iterations) {
+  if (relaxed && !relaxed_active) enter_relaxed();
+  for (int pass = 0; pass < kMaxScreenPasses; ++pass) {
+    if (relaxed)
+      for (int r = 0; r < m_sel; ++r) assign_slot(r, sel_group[r]);
+    const int nq = relaxed ? n + n_slots : n;
+    qp::Status st;
+    if (relaxed)
+      st = solver.solve(Hq.topLeftCorner(nq, nq), fq.head(nq), lbq.head(nq), ubq.head(nq),
+                        Aq.topLeftCorner(m_sel, nq), bq.head(m_sel), false);
+    else
+      st = solver.solve(H, f, lb, ub, Aq.topLeftCorner(m_sel, n), bq.head(m_sel), false);
+    iterations += solver.iterations();
+    if (st != qp::Status::kOptimal) return false;
+    xq.head(nq) = solver.x();
+    U = solver.x().head(n);
+    if (!U.allFinite()) return false;
+    hz.positions(x0_cache, U, X);
+    if (!screen) return true;
+    if (add_violated(U, relaxed) == 0) return true;
+    if (m_sel >= max_m) return false;
+  }
+  return false;
+}
+
+void Controller::Impl::emit(double time, bool relaxed, const char* status) {
+  if (!sink) return;
+  const int nq = relaxed ? n + n_slots : n;
+  QpView v{agent_id,
+           static_cast<std::int64_t>(std::llround(time / T)),
+           relaxed ? Eigen::Ref<const Eigen::MatrixXd>(Hq.topLeftCorner(nq, nq)) : Eigen::Ref<const Eigen::MatrixXd>(H),
+           relaxed ? Eigen::Ref<const Eigen::VectorXd>(fq.head(nq)) : Eigen::Ref<const Eigen::VectorXd>(f),
+           relaxed ? Eigen::Ref<const Eigen::VectorXd>(lbq.head(nq)) : Eigen::Ref<const Eigen::VectorXd>(lb),
+           relaxed ? Eigen::Ref<const Eigen::VectorXd>(ubq.head(nq)) : Eigen::Ref<const Eigen::VectorXd>(ub),
+           Aq.topLeftCorner(m_sel, nq),
+           bq.head(m_sel),
+           relaxed ? Eigen::Ref<const Eigen::VectorXd>(xq.head(nq)) : Eigen::Ref<const Eigen::VectorXd>(U),
+           status};
+  sink->on_qp(v);
+}
+
 const StepOutput& Controller::step(const StepInput& in) {
-  auto& s = impl_->settings;
-  Eigen::Vector3d u = Eigen::Vector3d::Zero();
-  const Eigen::Vector3d zi = in.position - impl_->formation.displacement;
-  for (const auto& m : in.messages)
-    for (const auto& n : impl_->formation.neighbours)
-      if (n.id == m.id) u += (m.position - n.displacement) - zi;
-  u = u.cwiseMax(s.velocity_min).cwiseMin(s.velocity_max);
-  for (auto& p : impl_->plan) p = u;
-  for (int t = 0; t < s.prediction_horizon; ++t) impl_->predicted[t] = in.position + (t + 1) * s.period * u;
-  impl_->out.command = u;
-  impl_->out.plan = impl_->plan;
-  impl_->out.predicted = impl_->predicted;
-  return impl_->out;
+  Impl& m = *impl_;
+  const auto t_start = std::chrono::steady_clock::now();
+  const auto& s = m.s;
+  const int hp = m.hp, hu = m.hu;
+  const double T = m.T;
+  m.clear_selection();
+  int iterations = 0;
+  StepStatus status = StepStatus::kOptimal;
+  bool solved = false;
+  const bool finite_input = in.position.allFinite() && std::isfinite(in.time);
+  const Eigen::Vector3d x0 = finite_input ? in.position : Eigen::Vector3d::Zero();
+  m.x0_cache = x0;
+
+  // Plans keyed by stamp: a later time promotes the last plan to `committed`.
+  if (m.current.valid && m.current.stamp < in.time - 1e-9) {
+    m.committed.valid = true;
+    m.committed.stamp = m.current.stamp;
+    m.committed.U = m.current.U;
+  }
+  m.shifted(m.committed, in.time, m.Ulin);
+  m.hz.positions(x0, m.Ulin, m.Xlin);
+  if (m.current.valid && std::abs(m.current.stamp - in.time) < 1e-9) {
+    m.shifted(m.current, in.time, m.Ulin_cur);
+    m.hz.positions(x0, m.Ulin_cur, m.Xlin_cur);
+  } else {
+    m.Xlin_cur = m.Xlin;
+  }
+
+  if (finite_input) {
+    m.gather(in);
+    // Reference: Eq. 11-17 (dynamic) or Eq. 33 (predefined); w = constant part of z_i - r_i.
+    const Eigen::Vector3d zi = x0 - m.fm.displacement;  // Eq. 2
+    int N = 0;
+    Eigen::Vector3d sum_now = Eigen::Vector3d::Zero();
+    m.sumZ.setZero();
+    for (int i = 0; i < m.n_others; ++i) {
+      const Other& o = m.others[i];
+      if (o.neighbour < 0) continue;
+      const Eigen::Vector3d& dj = m.fm.neighbours[o.neighbour].displacement;
+      for (int t = 0; t < hp; ++t) m.sumZ.col(t) += o.Y.col(t) - dj;  // z_j = x_j - d_j (Eq. 21)
+      sum_now += o.now - dj;
+      ++N;
+    }
+    double alpha;
+    Eigen::Vector3d ref_now;
+    if (s.reference == ReferenceKind::kDynamic) {
+      // Eq. 16-17: R = Q + S U with S = P_U/(N+1), so z_i - r_i = (N/(N+1)) (P_X z_i + P_U U) - sum_j z_j/(N+1).
+      alpha = static_cast<double>(N) / (N + 1);
+      for (int t = 0; t < hp; ++t) m.w.col(t) = alpha * zi - m.sumZ.col(t) / (N + 1);
+      ref_now = (zi + sum_now) / (N + 1);
+    } else {
+      // Eq. 33 reference, S = 0 (A.6-A.7).
+      alpha = 1.0;
+      const auto& R = m.fm.predefined_reference;
+      const long k = std::max(0L, std::lround(in.time / T));
+      const long last = static_cast<long>(R.size()) - 1;
+      for (int t = 0; t < hp; ++t) m.w.col(t) = zi - R[std::min(k + t + 1, last)];
+      ref_now = R[std::min(k, last)];
+    }
+    const double e = (zi - ref_now).norm();
+    // Eq. 34: adaptive consensus weight.
+    double lambda = s.consensus_weight.max;
+    if (s.consensus_weight.min != s.consensus_weight.max) {
+      const double er = s.consensus_weight.error_threshold;
+      lambda = e < er ? s.consensus_weight.max - (s.consensus_weight.max - s.consensus_weight.min) / er * e
+                      : s.consensus_weight.min;
+    }
+    // Right-hand-rule deadlock breaking (robust): shift the reference to the right of the way to it.
+    if (s.deadlock.enabled) {
+      double dmin = kInf;
+      for (int i = 0; i < m.n_others; ++i)
+        if (m.others[i].avoid) dmin = std::min(dmin, m.plane_distance(m.others[i].now, x0));
+      if (dmin < s.collision.safety_distance + s.deadlock.activation_range && e > s.deadlock.error_threshold) {
+        const Eigen::Vector3d v = ref_now - zi;
+        const Eigen::Vector3d shift = s.deadlock.shift * Eigen::Vector3d(v.y(), -v.x(), 0.0);
+        m.w.colwise() -= shift;
+      }
+    }
+    // A.9-A.10 with the Kronecker structure: H = 2 (lambda alpha^2 T^2 G (x) I3 + gamma I),
+    // f = 2 lambda alpha P_U' Lambda_1 w.
+    m.H.setZero();
+    const double kc = 2.0 * lambda * alpha * alpha * T * T;
+    for (int a = 0; a < hu; ++a)
+      for (int b = 0; b < hu; ++b) {
+        const double g = kc * m.G(a, b);
+        for (int d = 0; d < 3; ++d) m.H(3 * a + d, 3 * b + d) = g;
+      }
+    m.H.diagonal().array() += 2.0 * std::max(s.control_weight, 1e-8);
+    for (int t = 0; t < hp; ++t) m.scratch3.col(t) = m.weight_mask(t) * m.w.col(t);
+    m.hz.transpose_apply(m.scratch3, m.f, 2.0 * lambda * alpha, false);
+
+    m.build_rows_and_soft(in, x0);
+
+    // Unconstrained optimum (A.12 when there is no soft term) by Cholesky.
+    m.llt.compute(m.H);
+    if (m.llt.info() == Eigen::Success && m.f.allFinite()) {
+      m.Uunc = -m.f;
+      m.llt.solveInPlace(m.Uunc);
+      if (s.fast_path) {
+        m.hz.positions(x0, m.Uunc, m.X);
+        bool in_bounds = true;
+        for (int i = 0; i < m.n; ++i)
+          in_bounds &= m.Uunc(i) >= m.lb(i) - 1e-12 && m.Uunc(i) <= m.ub(i) + 1e-12;
+        m.add_violated(m.Uunc, false);
+        if (in_bounds && m.m_sel == 0 && m.Uunc.allFinite()) {
+          m.U = m.Uunc;
+          solved = true;
+        } else {
+          m.select_near(m.Xlin);
+          solved = m.solve_screened(false, true, iterations);
+        }
+      } else {
+        m.select_all();
+        solved = m.solve_screened(false, false, iterations);
+      }
+      if (!solved) {
+        solved = m.solve_screened(true, s.fast_path, iterations);
+        if (!solved && s.fast_path) {
+          m.select_all();
+          solved = m.solve_screened(true, false, iterations);
+        }
+        if (solved) status = StepStatus::kRelaxed;
+      }
+    }
+  }
+  if (!solved || !m.U.allFinite()) {
+    // Fallback: the shifted previous plan at half speed, within the bounds.
+    status = StepStatus::kFallback;
+    m.U = (0.5 * m.Ulin).cwiseMax(m.lb).cwiseMin(m.ub);
+    if (!m.U.allFinite()) m.U.setZero();
+    m.hz.positions(x0, m.U, m.X);
+  }
+  m.U = m.U.cwiseMax(m.lb).cwiseMin(m.ub);  // solver tolerance: stay inside the bounds exactly
+  for (int k = 0; k < hu; ++k) m.plan_out[k] = m.U.segment<3>(3 * k);
+  for (int t = 0; t < hp; ++t) m.predicted_out[t] = m.X.col(t);
+  m.current.valid = true;
+  m.current.stamp = in.time;
+  m.current.U = m.U;
+  m.out.command = m.plan_out[0];
+  m.out.plan = m.plan_out;
+  m.out.predicted = m.predicted_out;
+  m.out.status = status;
+  m.out.iterations = iterations;
+  m.out.constraints = m.m_sel;
+  m.emit(in.time, m.relaxed_active && status == StepStatus::kRelaxed, to_string(status));
+  m.out.solve_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t_start).count();
+  return m.out;
 }
 
 AgentMessage Controller::message(const StepInput& in) const {
-  AgentMessage m;
-  m.id = impl_->formation.id;
-  m.stamp = in.time;
-  m.position = in.position;
-  m.plan_stamp = in.time;
-  m.plan_length = impl_->settings.architecture == Architecture::kDistributed
-                      ? static_cast<std::int32_t>(impl_->plan.size()) : 0;
-  for (int s = 0; s < m.plan_length; ++s) m.plan[s] = impl_->plan[s];
-  return m;
+  AgentMessage msg;
+  msg.id = impl_->fm.id;
+  msg.stamp = in.time;
+  msg.position = in.position;
+  msg.plan_stamp = impl_->current.valid ? impl_->current.stamp : in.time;
+  msg.plan_length = impl_->s.architecture == Architecture::kDistributed ? impl_->hu : 0;
+  for (int k = 0; k < msg.plan_length; ++k) msg.plan[k] = impl_->plan_out[k];
+  return msg;
 }
 
-const ControllerSettings& Controller::settings() const { return impl_->settings; }
-const FormationData& Controller::formation() const { return impl_->formation; }
+void Controller::set_qp_sink(QpSink* sink) { impl_->sink = sink; }
+const ControllerSettings& Controller::settings() const { return impl_->s; }
+const FormationData& Controller::formation() const { return impl_->fm; }
 
-std::vector<std::vector<Eigen::Vector3d>> predefined_references(const Eigen::MatrixXi&,
+// Eq. 33: r_i(k+1) = r_i(k) + Tr sum_j a_ij (r_j(k) - r_i(k)), Euler at Tr, sampled every T.
+std::vector<std::vector<Eigen::Vector3d>> predefined_references(const Eigen::MatrixXi& adjacency,
                                                                 const std::vector<Eigen::Vector3d>& z0,
-                                                                double, double, int steps) {
-  std::vector<std::vector<Eigen::Vector3d>> r(z0.size());
-  for (size_t i = 0; i < z0.size(); ++i) r[i].assign(steps + 1, z0[i]);
+                                                                double period, double euler_step, int steps) {
+  const int n = static_cast<int>(z0.size());
+  if (adjacency.rows() != n || adjacency.cols() != n)
+    throw std::invalid_argument("predefined_references: adjacency is " + std::to_string(adjacency.rows()) + " x " +
+                                std::to_string(adjacency.cols()) + ", expected " + std::to_string(n) + " x " + std::to_string(n));
+  if (!(period > 0.0) || !(euler_step > 0.0) || steps < 0)
+    throw std::invalid_argument("predefined_references: period, euler_step must be > 0 and steps >= 0");
+  const long sub = std::max(1L, std::lround(period / euler_step));
+  const double h = period / sub;
+  std::vector<std::vector<Eigen::Vector3d>> r(n, std::vector<Eigen::Vector3d>(steps + 1));
+  std::vector<Eigen::Vector3d> cur = z0, next(n);
+  for (int i = 0; i < n; ++i) r[i][0] = cur[i];
+  for (int k = 1; k <= steps; ++k) {
+    for (long e = 0; e < sub; ++e) {
+      for (int i = 0; i < n; ++i) {
+        Eigen::Vector3d u = Eigen::Vector3d::Zero();
+        for (int j = 0; j < n; ++j)
+          if (adjacency(i, j) != 0 && j != i) u += cur[j] - cur[i];  // Eq. 4
+        next[i] = cur[i] + h * u;
+      }
+      cur.swap(next);
+    }
+    for (int i = 0; i < n; ++i) r[i][k] = cur[i];
+  }
   return r;
 }
 

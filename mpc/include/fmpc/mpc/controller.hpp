@@ -52,6 +52,29 @@ struct StepOutput {
   double solve_us = 0.0;                               //!< build + solve wall time [us]
 };
 
+//! One QP as the controller handed it to the solver (or would have, on the fast path):
+//! minimise 1/2 x'Hx + f'x s.t. lb <= x <= ub, A x <= b; x the solution used. Valid during the
+//! call only. In a relaxed step the last variables are the slacks (issue 4: --dump-qp).
+struct QpView {
+  std::int32_t agent;
+  std::int64_t step;                       //!< round(time / T)
+  Eigen::Ref<const Eigen::MatrixXd> H;     //!< (n x n)
+  Eigen::Ref<const Eigen::VectorXd> f;     //!< (n)
+  Eigen::Ref<const Eigen::VectorXd> lb;    //!< (n)
+  Eigen::Ref<const Eigen::VectorXd> ub;    //!< (n)
+  Eigen::Ref<const Eigen::MatrixXd> A;     //!< (m x n)
+  Eigen::Ref<const Eigen::VectorXd> b;     //!< (m)
+  Eigen::Ref<const Eigen::VectorXd> x;     //!< (n)
+  const char* status;                      //!< StepStatus as text
+};
+
+//! Receives every QP a controller forms (set with Controller::set_qp_sink; not owned).
+class QpSink {
+ public:
+  virtual ~QpSink() = default;
+  virtual void on_qp(const QpView& qp) = 0;
+};
+
 class Controller {
  public:
   //! Throws std::invalid_argument on invalid settings or formation data.
@@ -64,6 +87,9 @@ class Controller {
 
   //! The message to broadcast after a step: {id, time, position, time, plan of the last step}.
   AgentMessage message(const StepInput& input) const;
+
+  //! Every later step() passes its QP to sink (nullptr: none). The sink must outlive the steps.
+  void set_qp_sink(QpSink* sink);
 
   const ControllerSettings& settings() const;
   const FormationData& formation() const;

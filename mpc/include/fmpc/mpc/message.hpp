@@ -10,6 +10,13 @@ namespace fmpc {
 
 inline constexpr int kMaxHorizon = 50;  //!< largest prediction horizon Hp (and so Hu) supported
 
+//! A zero plan (Eigen vectors are not zeroed by value-initialisation).
+inline std::array<Eigen::Vector3d, kMaxHorizon> zero_plan() {
+  std::array<Eigen::Vector3d, kMaxHorizon> p;
+  for (auto& v : p) v.setZero();
+  return p;
+}
+
 //! What quadcopter `id` tells its neighbours.
 //! Semantics: `position` was measured at time `stamp`; `plan[0..plan_length)` is the input sequence
 //! U* (Eq. 9) computed at time `plan_stamp`, plan[s] applied over [plan_stamp + s T, plan_stamp + (s+1) T),
@@ -21,7 +28,7 @@ struct AgentMessage {
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  //!< [m] x_j(stamp), world frame
   double plan_stamp = 0.0;                     //!< [s] time the plan starts
   std::int32_t plan_length = 0;                //!< number of valid entries of plan (<= kMaxHorizon)
-  std::array<Eigen::Vector3d, kMaxHorizon> plan{};  //!< [m/s] planned velocities
+  std::array<Eigen::Vector3d, kMaxHorizon> plan = zero_plan();  //!< [m/s] planned velocities
 };
 
 //! A quadcopter seen by sensing (or motion capture) rather than by message: position only.

@@ -75,6 +75,9 @@ struct ControllerSettings {
   int max_neighbours = 16;        //!< capacity: graph neighbours
   int max_sensed = 16;            //!< capacity: other quadcopters avoided (neighbours included)
   int max_obstacles = 16;         //!< capacity: obstacles considered per step (nearest first)
+  //! Exact speed-ups (issue 4): skip the solver when the unconstrained optimum is feasible, hand it
+  //! only rows near activity (checking every row at the solution). false: every row, every step.
+  bool fast_path = true;
 
   //! Sets the formulation and the defaults that follow from it (prediction, forms, ranges, margin,
   //! deadlock breaking). Keys set explicitly afterwards override them.

@@ -1,0 +1,389 @@
+// The controller against Appendix A's closed forms, its validation, and its step contract.
+#include "harness.hpp"
+
+#include <fmpc/mpc/controller.hpp>
+#include <fmpc/mpc/terms.hpp>
+
+#include <Eigen/Cholesky>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+namespace fmpc {
+namespace {
+
+constexpr unsigned kSeed = 777;
+
+ControllerSettings unconstrained() {
+  ControllerSettings s;
+  s.collision.constraints = ConstraintMode::kNone;
+  s.connectivity.constraints = ConstraintMode::kNone;
+  s.deadlock.enabled = false;
+  s.velocity_min = Eigen::Vector3d::Constant(-100);
+  s.velocity_max = Eigen::Vector3d::Constant(100);
+  return s;
+}
+
+//! Captures the last QP.
+struct Capture : QpSink {
+  Eigen::MatrixXd H, A;
+  Eigen::VectorXd f, lb, ub, b, x;
+  std::string status;
+  int count = 0;
+  void on_qp(const QpView& v) override {
+    H = v.H; f = v.f; lb = v.lb; ub = v.ub; A = v.A; b = v.b; x = v.x; status = v.status;
+    ++count;
+  }
+};
+
+// A.12 computed literally with dense matrices: U* = -Psi (P_X z - Q).
+Eigen::VectorXd a12(const ControllerSettings& s, const Eigen::Vector3d& zi, const std::vector<Eigen::VectorXd>& Zj,
+                    double lambda) {
+  const terms::Horizon h(s.prediction_horizon, s.control_horizon, s.period);
+  const int hp = h.hp, n = 3 * h.hu;
+  const int N = static_cast<int>(Zj.size());
+  const Eigen::MatrixXd PU = terms::dense_pu(h);
+  const Eigen::MatrixXd PX = Eigen::MatrixXd::Identity(3, 3).replicate(hp, 1);
+  const Eigen::MatrixXd S = PU / (N + 1);  // Eq. 17
+  Eigen::VectorXd Q = PX * zi / (N + 1);
+  for (const auto& z : Zj) Q += z / (N + 1);
+  Eigen::VectorXd lam(3 * hp);
+  for (int r = 0; r < 3 * hp; ++r) lam(r) = (r / 3 + 1 >= s.first_penalized_step) ? lambda : 0.0;
+  const Eigen::MatrixXd L = lam.asDiagonal();
+  const Eigen::MatrixXd G = s.control_weight * Eigen::MatrixXd::Identity(n, n);
+  const Eigen::MatrixXd P = PU - S;
+  const Eigen::MatrixXd Psi = (P.transpose() * L * P + G).ldlt().solve(P.transpose() * L);
+  return -Psi * (PX * zi - Q);
+}
+
+TEST(Controller, UnconstrainedOptimumEqualsA12) {
+  std::mt19937 rng(kSeed);
+  std::uniform_real_distribution<double> u(-1, 1);
+  for (int hw : {1, 4}) {
+    for (auto pred : {NeighbourPrediction::kFirstInput, NeighbourPrediction::kPlan}) {
+      ControllerSettings s = unconstrained();
+      s.first_penalized_step = hw;
+      s.neighbour_prediction = pred;
+      s.consensus_weight = {7.0, 7.0, 0.0};
+      s.control_weight = 0.8;
+      FormationData f;
+      f.id = 0;
+      f.displacement = Eigen::Vector3d(0.5, -0.2, 0.1);
+      std::vector<AgentMessage> msgs;
+      std::vector<Eigen::VectorXd> Zj;
+      const terms::Horizon h(s.prediction_horizon, s.control_horizon, s.period);
+      const Eigen::MatrixXd PU = terms::dense_pu(h);
+      for (int j = 1; j <= 3; ++j) {
+        FormationData::Neighbour nb{j, Eigen::Vector3d(u(rng), u(rng), u(rng))};
+        f.neighbours.push_back(nb);
+        AgentMessage m;
+        m.id = j;
+        m.stamp = 1.0;
+        m.position = Eigen::Vector3d(3 * u(rng), 3 * u(rng), u(rng));
+        m.plan_stamp = 0.9;  // one step old: shifted by one
+        m.plan_length = s.control_horizon;
+        for (int k = 0; k < m.plan_length; ++k) m.plan[k] = Eigen::Vector3d(u(rng), u(rng), u(rng));
+        msgs.push_back(m);
+        // Eq. 13 (first input held) or the shifted plan, through P_U literally.
+        Eigen::VectorXd Uj(3 * s.control_horizon);
+        for (int k = 0; k < s.control_horizon; ++k)
+          Uj.segment<3>(3 * k) = pred == NeighbourPrediction::kFirstInput ? m.plan[0]
+                                                                          : m.plan[std::min(k + 1, m.plan_length - 1)];
+        Eigen::VectorXd Z = PU * Uj;
+        for (int t = 0; t < h.hp; ++t) Z.segment<3>(3 * t) += m.position - nb.displacement;
+        Zj.push_back(Z);
+      }
+      Controller c(s, f);
+      Capture cap;
+      c.set_qp_sink(&cap);
+      StepInput in;
+      in.time = 1.0;
+      in.position = Eigen::Vector3d(0.2, 0.4, 1.0);
+      in.messages = msgs;
+      const StepOutput& out = c.step(in);
+      ASSERT_EQ(out.status, StepStatus::kOptimal);
+      const Eigen::VectorXd expected = a12(s, in.position - f.displacement, Zj, 7.0);
+      Eigen::VectorXd got(3 * s.control_horizon);
+      for (int k = 0; k < s.control_horizon; ++k) got.segment<3>(3 * k) = out.plan[k];
+      EXPECT_LT((got - expected).norm(), 1e-9 * (1 + expected.norm())) << "Hw " << hw;
+      // The QP handed out is A.9-A.10: its unconstrained solution is the same.
+      ASSERT_EQ(cap.count, 1);
+      const Eigen::VectorXd from_qp = cap.H.ldlt().solve(-cap.f);
+      EXPECT_LT((from_qp - expected).norm(), 1e-9 * (1 + expected.norm()));
+      // Predicted positions follow Eq. A.3 from the command.
+      EXPECT_LT((out.predicted[0] - (in.position + s.period * out.command)).norm(), 1e-12);
+    }
+  }
+}
+
+TEST(Controller, PredefinedReferenceIsA6A7) {
+  ControllerSettings s = unconstrained();
+  s.reference = ReferenceKind::kPredefined;
+  FormationData f;
+  f.id = 0;
+  f.displacement = Eigen::Vector3d(1, 0, 0);
+  for (int k = 0; k < 100; ++k) f.predefined_reference.push_back(Eigen::Vector3d(0.01 * k, -0.02 * k, 0.5));
+  Controller c(s, f);
+  StepInput in;
+  in.time = 0.3;  // step 3
+  in.position = Eigen::Vector3d(2, 1, 0);
+  const StepOutput& out = c.step(in);
+  const terms::Horizon h(s.prediction_horizon, s.control_horizon, s.period);
+  const Eigen::MatrixXd PU = terms::dense_pu(h);
+  Eigen::VectorXd R(3 * h.hp), PXz(3 * h.hp);
+  for (int t = 0; t < h.hp; ++t) {
+    R.segment<3>(3 * t) = f.predefined_reference[3 + t + 1];
+    PXz.segment<3>(3 * t) = in.position - f.displacement;
+  }
+  const double lambda = s.consensus_weight.max, gamma = s.control_weight;
+  const Eigen::MatrixXd Hd = 2 * (lambda * PU.transpose() * PU + gamma * Eigen::MatrixXd::Identity(PU.cols(), PU.cols()));
+  const Eigen::VectorXd fd = 2 * lambda * PU.transpose() * (PXz - R);
+  const Eigen::VectorXd expected = Hd.ldlt().solve(-fd);
+  for (int k = 0; k < h.hu; ++k) EXPECT_LT((out.plan[k] - expected.segment<3>(3 * k)).norm(), 1e-9);
+}
+
+TEST(Controller, Eq33PredefinedReferencesAreEulerConsensus) {
+  Eigen::MatrixXi A(3, 3);
+  A << 0, 1, 0, 1, 0, 1, 0, 1, 0;
+  std::vector<Eigen::Vector3d> z0 = {Eigen::Vector3d(0, 0, 0), Eigen::Vector3d(3, 0, 0), Eigen::Vector3d(0, 6, 0)};
+  const auto r = predefined_references(A, z0, 0.1, 0.01, 200);
+  // One Euler step by hand: r_0(0.01) = r_0 + 0.01 (r_1 - r_0).
+  const auto r1 = predefined_references(A, z0, 0.01, 0.01, 1);
+  EXPECT_LT((r1[0][1] - Eigen::Vector3d(0.03, 0, 0)).norm(), 1e-15);
+  // Undirected graph: the average is kept and reached.
+  const Eigen::Vector3d avg = (z0[0] + z0[1] + z0[2]) / 3;
+  for (int i = 0; i < 3; ++i) EXPECT_LT((r[i][200] - avg).norm(), 1e-3);
+  EXPECT_THROW(predefined_references(Eigen::MatrixXi::Zero(2, 2), z0, 0.1, 0.01, 5), std::invalid_argument);
+}
+
+TEST(Controller, AdaptiveLambdaEq34) {
+  // With lambda(e) the unconstrained optimum equals A.12 evaluated at lambda(e_i).
+  ControllerSettings s = unconstrained();
+  s.consensus_weight = {2.0, 20.0, 3.0};
+  FormationData f;
+  f.id = 0;
+  f.neighbours.push_back({1, Eigen::Vector3d::Zero()});
+  Controller c(s, f);
+  AgentMessage m;
+  m.id = 1;
+  m.stamp = 0.0;
+  m.position = Eigen::Vector3d(2.0, 0, 0);
+  StepInput in;
+  in.position = Eigen::Vector3d::Zero();
+  std::vector<AgentMessage> msgs{m};
+  in.messages = msgs;
+  const StepOutput& out = c.step(in);
+  const double e = 1.0;  // |z_i - (z_i + z_j)/2|
+  const double lambda = 20.0 - (20.0 - 2.0) / 3.0 * e;
+  const terms::Horizon h(s.prediction_horizon, s.control_horizon, s.period);
+  std::vector<Eigen::VectorXd> Zj{Eigen::VectorXd(Eigen::Vector3d(2, 0, 0).replicate(h.hp, 1))};
+  const Eigen::VectorXd expected = a12(s, Eigen::Vector3d::Zero(), Zj, lambda);
+  EXPECT_LT((out.plan[0] - expected.head<3>()).norm(), 1e-9);
+}
+
+TEST(Controller, ConsensusConvergesToTheAverageOnARegularGraph) {
+  for (auto arch : {Architecture::kDistributed, Architecture::kDecentralized}) {
+    testing::Scenario sc;
+    sc.settings = unconstrained();
+    sc.settings.architecture = arch;
+    sc.settings.neighbour_prediction = NeighbourPrediction::kFirstInput;
+    const int n = 5;
+    sc.adjacency = Eigen::MatrixXi::Zero(n, n);
+    for (int i = 0; i < n; ++i) {
+      sc.adjacency(i, (i + 1) % n) = sc.adjacency((i + 1) % n, i) = 1;  // ring: undirected, 2-regular
+      sc.starts.push_back(Eigen::Vector3d(std::cos(i), 3 * std::sin(2 * i), i));
+      sc.goals.push_back(Eigen::Vector3d::Zero());  // d = 0: positions themselves reach consensus
+    }
+    sc.steps = 400;
+    testing::Loop loop(sc);
+    const testing::Outcome o = loop.run();
+    Eigen::Vector3d avg = Eigen::Vector3d::Zero();
+    for (const auto& x : sc.starts) avg += x / n;
+    for (const auto& x : loop.positions()) EXPECT_LT((x - avg).norm(), 1e-3) << to_string(arch);
+    EXPECT_TRUE(o.finite);
+  }
+}
+
+TEST(Controller, SecondPassAtTheSameTimeUsesTheStampedPlans) {
+  // Stepping twice at the same time with the same input gives the same answer (state keyed by
+  // stamp, not by call count), and a later step shifts the plan of the earlier time.
+  ControllerSettings s;
+  FormationData f;
+  f.id = 0;
+  f.neighbours.push_back({1, Eigen::Vector3d(1, 0, 0)});
+  Controller a(s, f), b(s, f);
+  AgentMessage m;
+  m.id = 1;
+  m.position = Eigen::Vector3d(3, 1, 1);
+  std::vector<AgentMessage> msgs{m};
+  StepInput in;
+  in.position = Eigen::Vector3d(0, 0, 1);
+  in.messages = msgs;
+  for (int k = 0; k < 5; ++k) {
+    in.time = k * s.period;
+    msgs[0].stamp = in.time;
+    const Eigen::Vector3d first = a.step(in).command;
+    const Eigen::Vector3d again = a.step(in).command;
+    const Eigen::Vector3d single = b.step(in).command;
+    EXPECT_LT((first - again).norm(), 1e-12);
+    EXPECT_LT((first - single).norm(), 1e-12);
+    in.position += s.period * first;
+  }
+  const AgentMessage out = a.message(in);
+  EXPECT_EQ(out.plan_length, s.control_horizon);
+  EXPECT_DOUBLE_EQ(out.plan_stamp, in.time);
+}
+
+TEST(Controller, StartingInsideTheSafetyDistanceRelaxesAndStaysFinite) {
+  ControllerSettings s;
+  FormationData f;
+  f.id = 0;
+  f.neighbours.push_back({1, Eigen::Vector3d(-1, 0, 0)});
+  Controller c(s, f);
+  AgentMessage m;
+  m.id = 1;
+  m.position = Eigen::Vector3d(0.1, 0, 1);  // 0.1 m away, D = 0.5
+  std::vector<AgentMessage> msgs{m};
+  std::vector<Obstacle> obs{Obstacle::cylinder(Eigen::Vector2d(0, 0.2), 0.1)};  // also inside
+  StepInput in;
+  in.position = Eigen::Vector3d(0, 0, 1);
+  in.messages = msgs;
+  in.obstacles = obs;
+  const StepOutput& out = c.step(in);
+  EXPECT_NE(out.status, StepStatus::kOptimal);
+  EXPECT_TRUE(out.command.allFinite());
+  EXPECT_TRUE((out.command.array() <= s.velocity_max.array() + 1e-12).all());
+  EXPECT_TRUE((out.command.array() >= s.velocity_min.array() - 1e-12).all());
+}
+
+TEST(Controller, GarbageInputGivesAFiniteFallbackNeverThrows) {
+  ControllerSettings s;
+  FormationData f;
+  f.id = 0;
+  f.neighbours.push_back({1, Eigen::Vector3d::Zero()});
+  Controller c(s, f);
+  AgentMessage m;
+  m.id = 1;
+  m.position = Eigen::Vector3d(NAN, 0, 0);
+  std::vector<AgentMessage> msgs{m};
+  StepInput in;
+  in.position = Eigen::Vector3d(0, 0, 1);
+  in.messages = msgs;
+  EXPECT_TRUE(c.step(in).command.allFinite());  // the NaN neighbour is ignored
+  in.position = Eigen::Vector3d(NAN, 1, 1);
+  const StepOutput& out = c.step(in);
+  EXPECT_EQ(out.status, StepStatus::kFallback);
+  EXPECT_TRUE(out.command.allFinite());
+  for (const auto& p : out.plan) EXPECT_TRUE(p.allFinite());
+}
+
+TEST(Controller, FastPathEqualsThePlainPathOnTheSameQPs) {
+  // Two identical closed loops, one with the fast path (solver skipped when the unconstrained
+  // optimum is feasible, screened rows) and one handing every row to the solver every step: the
+  // solutions agree to 1e-9 at every step, on runs where constraints are active.
+  for (auto form : {Formulation::kRobust, Formulation::kPaper}) {
+    for (auto arch : {Architecture::kDistributed, Architecture::kDecentralized}) {
+      ControllerSettings s;
+      s.apply_formulation_defaults(form);
+      s.architecture = arch;
+      // The paper's linearised Eq. 29 conflicts with Eq. 25 at E = 3.2 here (relaxed steps, whose
+      // slack sets differ between the paths by construction); E = 4.5 keeps its QPs feasible.
+      s.connectivity.max_distance = form == Formulation::kRobust ? 3.2 : 4.5;
+      s.workspace.enabled = true;
+      s.workspace.min = Eigen::Vector3d(-0.3, -0.3, 0.0);
+      s.workspace.max = Eigen::Vector3d(2.3, 2.3, 3.0);
+      testing::Scenario fast = testing::diagonal_cross(s, 0.01, 5);
+      fast.obstacles = {Obstacle::cylinder(Eigen::Vector2d(1.0, 1.6), 0.1)};
+      fast.steps = 100;
+      testing::Scenario plain = fast;
+      plain.settings.fast_path = false;
+      testing::Loop a(fast), b(plain);
+      struct Count : QpSink {
+        int with_rows = 0;
+        void on_qp(const QpView& v) override { with_rows += v.A.rows() > 0; }
+      } count;
+      a.controller(0).set_qp_sink(&count);
+      testing::Outcome oa, ob;
+      double worst = 0;
+      for (int k = 0; k < fast.steps; ++k) {
+        a.step(k, oa);
+        b.step(k, ob);
+        for (size_t i = 0; i < a.positions().size(); ++i)
+          worst = std::max(worst, (a.positions()[i] - b.positions()[i]).norm());
+      }
+      EXPECT_LT(worst, 1e-9) << to_string(form) << " " << to_string(arch);
+      EXPECT_GT(count.with_rows, 5) << "the run must exercise constrained steps";
+      EXPECT_EQ(oa.relaxed, 0);
+      EXPECT_EQ(ob.relaxed, 0);
+    }
+  }
+}
+
+TEST(Validation, BadSettingsNameTheFieldAndValue) {
+  auto expect_bad = [](auto mutate, const std::string& field) {
+    ControllerSettings s;
+    mutate(s);
+    FormationData f;
+    f.id = 0;
+    try {
+      Controller c(s, f);
+      ADD_FAILURE() << "accepted bad " << field;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  };
+  expect_bad([](ControllerSettings& s) { s.control_horizon = 16; }, "controller.control_horizon: 16");
+  expect_bad([](ControllerSettings& s) { s.first_penalized_step = 0; }, "controller.first_penalized_step: 0");
+  expect_bad([](ControllerSettings& s) { s.first_penalized_step = 16; }, "controller.first_penalized_step: 16");
+  expect_bad([](ControllerSettings& s) { s.period = 0.0; }, "controller.dt: 0");
+  expect_bad([](ControllerSettings& s) { s.period = -0.1; }, "controller.dt: -0.1");
+  expect_bad([](ControllerSettings& s) { s.collision.safety_distance = 0.0; }, "controller.collision.safety_distance: 0");
+  expect_bad([](ControllerSettings& s) { s.connectivity.max_distance = 0.4; }, "controller.connectivity.max_distance: 0.4");
+  expect_bad([](ControllerSettings& s) { s.control_weight = -1; }, "controller.control_weight: -1");
+  expect_bad([](ControllerSettings& s) { s.consensus_weight.min = s.consensus_weight.max = -2; }, "controller.consensus_weight");
+  expect_bad([](ControllerSettings& s) { s.collision.gain = -1; }, "controller.collision.gain: -1");
+  expect_bad([](ControllerSettings& s) { s.connectivity.gain = -1; }, "controller.connectivity.gain: -1");
+  expect_bad([](ControllerSettings& s) { s.velocity_min.x() = 3.0; }, "controller.velocity_limit: 3");
+  expect_bad([](ControllerSettings& s) { s.velocity_min.y() = 4.0; }, "controller.velocity_limit: 4");
+  expect_bad([](ControllerSettings& s) { s.velocity_max.z() = NAN; }, "controller.velocity_limit: nan");
+  expect_bad([](ControllerSettings& s) { s.period = INFINITY; }, "controller.dt: inf");
+  expect_bad([](ControllerSettings& s) { s.collision.margin = NAN; }, "controller.collision.margin: nan");
+  expect_bad([](ControllerSettings& s) { s.prediction_horizon = 51; }, "controller.prediction_horizon: 51");
+  expect_bad([](ControllerSettings& s) { s.collision.soft_range = 0.0; }, "controller.collision.soft_range: 0");
+  expect_bad([](ControllerSettings& s) {
+    s.workspace.enabled = true;
+    s.workspace.min.x() = 2000;
+  }, "controller.workspace.min: 2000");
+}
+
+TEST(Validation, BadFormationDataNameTheFieldAndValue) {
+  ControllerSettings s;
+  auto expect_bad = [&](FormationData f, const std::string& field) {
+    try {
+      Controller c(s, f);
+      ADD_FAILURE() << "accepted bad " << field;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(field), std::string::npos) << e.what();
+    }
+  };
+  FormationData f;
+  f.id = -3;
+  expect_bad(f, "formation.id: -3");
+  f.id = 1;
+  f.displacement.x() = NAN;
+  expect_bad(f, "formation.displacement");
+  f.displacement.setZero();
+  f.neighbours = {{1, Eigen::Vector3d::Zero()}};
+  expect_bad(f, "formation.neighbours[0].id: 1");
+  f.neighbours = {{2, Eigen::Vector3d::Zero()}, {2, Eigen::Vector3d::Zero()}};
+  expect_bad(f, "formation.neighbours[1].id: 2");
+  f.neighbours = {{2, Eigen::Vector3d(INFINITY, 0, 0)}};
+  expect_bad(f, "formation.neighbours[0].displacement");
+  f.neighbours.clear();
+  s.reference = ReferenceKind::kPredefined;
+  expect_bad(f, "formation.predefined_reference");
+}
+
+}  // namespace
+}  // namespace fmpc
