@@ -10,7 +10,7 @@
 name: three Bebops with a hovering anchor and a column
 seed: 1
 dt: 0.1
-duration: 90
+duration: 160  # gamma 1000 makes the MPC law slow (time constant ~20 s): converges at ~110-130 s
 agents:
   - {position: [-1.8, -1.0, 1.0], displacement: [-1.5, 0.0, 0.0]}                    # green
   - {position: [1.5, -0.8, 1.0], displacement: [-0.75, -1.2, 0.0]}                   # blue

@@ -37,6 +37,9 @@ constexpr double kScreenDistance = 0.3;  //!< [m] rows with less slack at the li
 constexpr double kSlackLinear = 1e4;     //!< relaxed QP: linear penalty per slack [1/m]
 constexpr double kSlackQuadratic = 1e6;  //!< relaxed QP: quadratic penalty per slack [1/m^2]
 constexpr int kMaxScreenPasses = 12;
+constexpr int kMaxSlacks = 16;        //!< relaxed QP: slack variables (groups beyond share them)
+constexpr int kMaxSolverRows = 400;   //!< rows handed to the solver on the fast path
+constexpr double kScreenFaces = 0.1;  //!< [m] connectivity faces handed over within this of activity
 
 //! a' x(k+t+1|k) <= b: one hard row on one predicted position (robust rows, workspace).
 struct StepRow {
@@ -64,31 +67,31 @@ struct Other {
   Eigen::Matrix3Xd Y;          //!< (3 x Hp) predicted x_j(k+1..k+Hp|k) [m] (Eq. 21)
 };
 
-//! The 26 directions of {-1,0,1}^3 \ 0, normalised, and their covering angle (max over unit
-//! vectors of the angle to the nearest direction), so that {x : n_k'x <= R cos(beta)} lies in the
-//! ball of radius R.
+//! Face normals of the connectivity polytope: kNormals directions of a spherical Fibonacci set,
+//! and their covering angle beta (max over unit vectors of the angle to the nearest normal), so
+//! that {x : n_k'x <= R cos(beta)} lies inside the ball of radius R.
+constexpr int kNormals = 96;
 struct NormalSet {
-  std::array<Eigen::Vector3d, 26> n;
+  std::array<Eigen::Vector3d, kNormals> n;
   double cos_beta = 1.0;
+  static Eigen::Vector3d fibonacci(int s, int count) {
+    const double zc = 1.0 - 2.0 * (s + 0.5) / count;
+    const double r = std::sqrt(std::max(0.0, 1.0 - zc * zc));
+    const double phi = s * 2.399963229728653;  // golden angle
+    return Eigen::Vector3d(r * std::cos(phi), r * std::sin(phi), zc);
+  }
   NormalSet() {
-    int c = 0;
-    for (int i = -1; i <= 1; ++i)
-      for (int j = -1; j <= 1; ++j)
-        for (int k = -1; k <= 1; ++k)
-          if (i || j || k) n[c++] = Eigen::Vector3d(i, j, k).normalized();
-    // Covering angle by a dense Fibonacci sampling of the sphere, plus a safety of 0.01 rad.
+    for (int k = 0; k < kNormals; ++k) n[k] = fibonacci(k, kNormals);
+    // Covering angle by a dense sampling (spacing about 0.018 rad), plus a safety of 0.02 rad.
     const int samples = 40000;
     double worst = 1.0;
     for (int s = 0; s < samples; ++s) {
-      const double zc = 1.0 - 2.0 * (s + 0.5) / samples;
-      const double r = std::sqrt(std::max(0.0, 1.0 - zc * zc));
-      const double phi = s * 2.399963229728653;
-      const Eigen::Vector3d d(r * std::cos(phi), r * std::sin(phi), zc);
+      const Eigen::Vector3d d = fibonacci(s, samples);
       double best = -1.0;
       for (const auto& v : n) best = std::max(best, v.dot(d));
       worst = std::min(worst, best);
     }
-    cos_beta = std::cos(std::acos(worst) + 0.01);
+    cos_beta = std::cos(std::acos(worst) + 0.02);
   }
 };
 const NormalSet& normals() {
@@ -139,8 +142,11 @@ struct Capacity {
     explicit_rows = others + s.max_obstacles + links;
     conn_blocks = hp * links;
     groups = others + s.max_obstacles + links + 1;
-    n_max = 3 * s.control_horizon + groups;
-    m_max = std::min(step_rows + explicit_rows + conn_blocks * 26, 2000);
+    n_max = 3 * s.control_horizon + kMaxSlacks;
+    // Screened rows handed to the solver (fast path); the reference path (fast_path = false)
+    // hands every row and is sized for all of them.
+    const int all = step_rows + explicit_rows + conn_blocks * kNormals;
+    m_max = s.fast_path ? std::min(all, kMaxSolverRows) : all;
   }
 };
 
@@ -184,7 +190,7 @@ struct Controller::Impl {
   // Rows handed to the solver.
   Eigen::MatrixXd Aq;
   Eigen::VectorXd bq;
-  std::vector<int> sel_kind, sel_index, sel_group;  //!< kind 0 step row, 1 explicit, 2 conn (block*26+k)
+  std::vector<int> sel_kind, sel_index, sel_group;  //!< kind 0 step row, 1 explicit, 2 conn (block*kNormals+k)
   int m_sel = 0, max_m = 0;
   std::vector<char> step_in, exp_in, conn_in;
   std::vector<int> slot_of_group;
@@ -215,7 +221,8 @@ struct Controller::Impl {
   }
   void build_rows_and_soft(const StepInput& in, const Eigen::Vector3d& x0);
   double row_value(int kind, int index, const Eigen::Ref<const Eigen::VectorXd>& Uv) const;
-  void select(int kind, int index, int group);
+  int select(int kind, int index, int group);  //!< 1 if the row is new to the set
+  bool overflow = false;
   int add_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv, bool relaxed);
   bool solve_screened(bool relaxed, bool screen, int& iterations);
   void write_row(int r, int kind, int index, const Eigen::Vector3d& x0);
@@ -262,7 +269,7 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   exp_group.assign(cap.explicit_rows, 0);
   step_in.assign(cap.step_rows, 0);
   exp_in.assign(cap.explicit_rows, 0);
-  conn_in.assign(conn.size() * 26, 0);
+  conn_in.assign(conn.size() * kNormals, 0);
   n_groups = cap.groups;
   slot_of_group.assign(n_groups, -1);
   max_m = cap.m_max;
@@ -483,6 +490,7 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
     Eigen::Vector3d towards = o.now - x0;
     if (towards.norm() < 1e-9) towards = Eigen::Vector3d::UnitX();
     towards.normalize();
+    (void)own_plan_for;
     if (con.form == DistanceForm::kAveraged) {
       for (int t = 0; t < hp; ++t) e0.col(t) = x0 - o.Y.col(t);
       if (con_soft)
@@ -493,7 +501,6 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
         add_explicit(group, 1.0, E * E - v);
       }
     } else {
-      const Eigen::Matrix3Xd& own = own_plan_for(o);
       if (con_soft) {
         if (o.has_plan) {
           terms::accumulate_per_step_soft(terms::Limit::kConnectivity, x0, Xlin, o.Y, full, E, con.gain,
@@ -510,7 +517,9 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
           ConnBlock& b = conn[n_conn++];
           b.t = t;
           b.group = group;
-          b.center = o.has_plan ? Eigen::Vector3d(0.5 * (own.col(t) + o.Y.col(t))) : Eigen::Vector3d(0.5 * (x0 + o.now));
+          // Centre: the midpoint of both CURRENT positions (a centre moving with the previous
+          // plans would drag a quadcopter pinned on its face along with them).
+          b.center = 0.5 * (x0 + o.now);
         }
       }
     }
@@ -540,9 +549,9 @@ double Controller::Impl::row_value(int kind, int index, const Eigen::Ref<const E
     }
     case 1: return Aexp.row(index).dot(Uv) - bexp(index);
     default: {
-      const ConnBlock& b = conn[index / 26];
+      const ConnBlock& b = conn[index / kNormals];
       const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
-      return normals().n[index % 26].dot(X.col(b.t) - b.center) - h;
+      return normals().n[index % kNormals].dot(X.col(b.t) - b.center) - h;
     }
   }
 }
@@ -562,8 +571,8 @@ void Controller::Impl::write_row(int r, int kind, int index, const Eigen::Vector
       bq(r) = bexp(index);
       break;
     default: {
-      const ConnBlock& b = conn[index / 26];
-      const Eigen::Vector3d& a = normals().n[index % 26];
+      const ConnBlock& b = conn[index / kNormals];
+      const Eigen::Vector3d& a = normals().n[index % kNormals];
       const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
       for (int sidx = 0; sidx < hu; ++sidx) Aq.block<1, 3>(r, 3 * sidx) = (T * hz.lhat(b.t, sidx)) * a.transpose();
       bq(r) = h + a.dot(b.center) - a.dot(x0);
@@ -573,42 +582,62 @@ void Controller::Impl::write_row(int r, int kind, int index, const Eigen::Vector
 }
 
 void Controller::Impl::assign_slot(int r, int group) {
-  if (slot_of_group[group] < 0) slot_of_group[group] = n_slots++;
+  if (slot_of_group[group] < 0) {
+    if (n_slots < kMaxSlacks) {
+      slot_of_group[group] = n_slots++;
+    } else {
+      slot_of_group[group] = group % kMaxSlacks;  // shared slack: a coarser, still valid relaxation
+    }
+  }
   Aq(r, n + slot_of_group[group]) = -1.0;
 }
 
-void Controller::Impl::select(int kind, int index, int group) {
-  if (m_sel >= max_m) return;
+int Controller::Impl::select(int kind, int index, int group) {
   char& flag = kind == 0 ? step_in[index] : kind == 1 ? exp_in[index] : conn_in[index];
-  if (flag) return;
+  if (flag) return 0;
+  if (m_sel >= max_m) {
+    overflow = true;  // a row that should be handed over cannot be: the result is not exact
+    return 1;
+  }
   flag = 1;
   sel_kind[m_sel] = kind;
   sel_index[m_sel] = index;
   sel_group[m_sel] = group;
   write_row(m_sel, kind, index, x0_cache);
   ++m_sel;
+  return 1;
 }
 
 int Controller::Impl::add_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv, bool relaxed) {
   // Every candidate row is checked at Uv (positions in X); violated ones join the solver's set.
   // In the relaxed QP a row of a group that has a slack is satisfied up to that slack.
-  const int before = m_sel;
+  int violated = 0;
   auto allowed = [&](int group) {
     if (!relaxed || slot_of_group[group] < 0) return kRowTolerance;
     return kRowTolerance + std::max(0.0, xq(n + slot_of_group[group]));
   };
   for (int i = 0; i < n_rows; ++i)
-    if (!step_in[i] && row_value(0, i, Uv) > allowed(rows[i].group)) select(0, i, rows[i].group);
+    if (!step_in[i] && row_value(0, i, Uv) > allowed(rows[i].group)) violated += select(0, i, rows[i].group);
   for (int i = 0; i < n_exp; ++i)
-    if (!exp_in[i] && row_value(1, i, Uv) > allowed(exp_group[i])) select(1, i, exp_group[i]);
+    if (!exp_in[i] && row_value(1, i, Uv) > allowed(exp_group[i])) violated += select(1, i, exp_group[i]);
   const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
   for (int bi = 0; bi < n_conn; ++bi) {
     const ConnBlock& b = conn[bi];
     if ((X.col(b.t) - b.center).norm() <= h) continue;  // inside the inscribed ball: every face holds
-    for (int k = 0; k < 26; ++k)
-      if (!conn_in[bi * 26 + k] && row_value(2, bi * 26 + k, Uv) > allowed(b.group)) select(2, bi * 26 + k, b.group);
+    // Only the most violated face of a block joins per pass (its neighbours usually follow).
+    int worst = -1;
+    double worst_value = 0.0;
+    for (int k = 0; k < kNormals; ++k) {
+      if (conn_in[bi * kNormals + k]) continue;
+      const double v = row_value(2, bi * kNormals + k, Uv) - allowed(b.group);
+      if (v > worst_value) {
+        worst_value = v;
+        worst = k;
+      }
+    }
+    if (worst >= 0) violated += select(2, bi * kNormals + worst, b.group);
   }
-  return m_sel - before;
+  return violated;
 }
 
 void Controller::Impl::clear_selection() {
@@ -617,6 +646,7 @@ void Controller::Impl::clear_selection() {
     (k == 0 ? step_in[i] : k == 1 ? exp_in[i] : conn_in[i]) = 0;
   }
   m_sel = 0;
+  overflow = false;
   for (int g = 0; g < n_groups; ++g) slot_of_group[g] = -1;
   n_slots = 0;
   relaxed_active = false;
@@ -626,7 +656,7 @@ void Controller::Impl::select_all() {
   for (int i = 0; i < n_rows; ++i) select(0, i, rows[i].group);
   for (int i = 0; i < n_exp; ++i) select(1, i, exp_group[i]);
   for (int bi = 0; bi < n_conn; ++bi)
-    for (int k = 0; k < 26; ++k) select(2, bi * 26 + k, conn[bi].group);
+    for (int k = 0; k < kNormals; ++k) select(2, bi * kNormals + k, conn[bi].group);
 }
 
 void Controller::Impl::select_near(const Eigen::Ref<const Eigen::Matrix3Xd>& Xref) {
@@ -638,14 +668,23 @@ void Controller::Impl::select_near(const Eigen::Ref<const Eigen::Matrix3Xd>& Xre
   const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
   for (int bi = 0; bi < n_conn; ++bi) {
     const ConnBlock& b = conn[bi];
-    if ((X.col(b.t) - b.center).norm() <= h - kScreenDistance) continue;
-    for (int k = 0; k < 26; ++k)
-      if (row_value(2, bi * 26 + k, U) > -kScreenDistance) select(2, bi * 26 + k, b.group);
+    if ((X.col(b.t) - b.center).norm() <= h - kScreenFaces) continue;
+    int best = -1;
+    double best_value = -kScreenFaces;
+    for (int k = 0; k < kNormals; ++k) {
+      const double v = row_value(2, bi * kNormals + k, U);
+      if (v > best_value) {
+        best_value = v;
+        best = k;
+      }
+    }
+    if (best >= 0) select(2, bi * kNormals + best, b.group);
   }
 }
 
 void Controller::Impl::enter_relaxed() {
   relaxed_active = true;
+  overflow = false;
   const int n_max = static_cast<int>(Hq.rows());
   Hq.setZero();
   Hq.topLeftCorner(n, n) = H;
@@ -677,9 +716,9 @@ bool Controller::Impl::solve_screened(bool relaxed, bool screen, int& iterations
     U = solver.x().head(n);
     if (!U.allFinite()) return false;
     hz.positions(x0_cache, U, X);
-    if (!screen) return true;
+    if (!screen) return !overflow;
     if (add_violated(U, relaxed) == 0) return true;
-    if (m_sel >= max_m) return false;
+    if (overflow) return false;
   }
   return false;
 }
@@ -804,8 +843,8 @@ const StepOutput& Controller::step(const StepInput& in) {
         bool in_bounds = true;
         for (int i = 0; i < m.n; ++i)
           in_bounds &= m.Uunc(i) >= m.lb(i) - 1e-12 && m.Uunc(i) <= m.ub(i) + 1e-12;
-        m.add_violated(m.Uunc, false);
-        if (in_bounds && m.m_sel == 0 && m.Uunc.allFinite()) {
+        const int violated = m.add_violated(m.Uunc, false);
+        if (in_bounds && violated == 0 && m.Uunc.allFinite()) {
           m.U = m.Uunc;
           solved = true;
         } else {

@@ -104,6 +104,13 @@ Potential limit_potential(Limit kind, double delta, double limit, double gain, d
   p.value = phi;
   p.d1 = kind == Limit::kCollision ? phi_w : -phi_w;  // dw/ddelta = +1 (collision), -1 (connectivity)
   p.d2 = phi_ww;
+  if (w_raw < eps) {
+    // Inside the saturation: keep the slope of the gap eps, and a curvature no larger than
+    // |slope| / (eps - w), so that the quadratic model alone moves the distance back out to the
+    // gap eps (a curvature taken at eps would make the term a stiff spring around the
+    // linearisation point, holding a violation instead of correcting it).
+    p.d2 = std::min(p.d2, std::abs(p.d1) / (eps - w_raw));
+  }
   return p;
 }
 

@@ -52,8 +52,9 @@ struct Potential {
 //! k / (delta - limit)^2. With a finite range (robust formulation) the fading potential
 //! k (1/w - 1/range)^2 for gap w in (0, range), 0 beyond (C1 at w = range), where the gap is
 //! w = delta - D (collision) or w = E - delta (connectivity).
-//! Saturation: the derivatives are evaluated at a gap of max(w, eps), so inside the limit the
-//! gradient keeps pointing out of the violation (eps = 0 gives the exact potential).
+//! Saturation: for w < eps the slope is the one at the gap eps, so inside the limit the gradient
+//! keeps pointing out of the violation, and the curvature is min(rho''(eps), |rho'(eps)|/(eps - w)),
+//! so that a Newton step on the term alone reaches the gap eps (eps = 0: the exact potential).
 Potential limit_potential(Limit kind, double delta, double limit, double gain, double range, double eps);
 
 //! What the quadratic model of one averaged soft term kept and dropped (for tests).
