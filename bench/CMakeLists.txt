@@ -16,3 +16,8 @@ if(TARGET fmpc_dyn)
     target_compile_definitions(fmpc_bench_dynamics PRIVATE FMPC_BENCH_WITH_SIM=1)
   endif()
 endif()
+
+if(TARGET fmpc_mpc)
+  add_executable(bench_controller bench_controller.cpp)
+  target_link_libraries(bench_controller PRIVATE fmpc::mpc benchmark::benchmark fmpc_warnings)
+endif()
