@@ -5,6 +5,7 @@
 #include <fmpc/sim/experiment.hpp>
 #include <fmpc/sim/metrics.hpp>
 #include <fmpc/sim/paths.hpp>
+#include <fmpc/sim/qp_dump.hpp>
 #include <fmpc/sim/render.hpp>
 #include <fmpc/sim/scenario.hpp>
 #include <fmpc/sim/simulator.hpp>
@@ -19,6 +20,7 @@
 #include <sstream>
 #include <thread>
 #include <filesystem>
+#include <memory>
 #include <stdexcept>
 #include <string>
 
@@ -83,7 +85,7 @@ std::string one_positional(const ArgParser& p, const char* what) {
 }  // namespace
 
 int cmd_run(const Args& args) {
-  const ArgParser p(args, {"--out", "--seed", "--threads", "--log-every"}, {"--plot", "--render"});
+  const ArgParser p(args, {"--out", "--seed", "--threads", "--log-every", "--dump-qp"}, {"--plot", "--render"});
   const std::string file = one_positional(p, "SCENARIO file");
   sim::Scenario sc = sim::load_scenario(file);  // throws ScenarioError (exit 2) before anything is written
   if (p.value("--seed")) {
@@ -98,12 +100,19 @@ int cmd_run(const Args& args) {
   if (opt.threads < 1 || opt.threads > 256) throw std::invalid_argument("option --threads: must be in [1, 256]");
   if (opt.record_every < 1) throw std::invalid_argument("option --log-every: must be at least 1");
   const std::string out = p.value("--out").value_or("out/" + stem(file));
+  std::unique_ptr<sim::QpDump> dump;  // created only once the input is known valid
+  if (const auto f = p.value("--dump-qp")) {
+    dump = std::make_unique<sim::QpDump>(*f);
+    opt.qp_sink = dump.get();
+  }
   sim::Simulator simulator(sc, opt);
   const sim::Trajectory& tr = simulator.run();
+  if (dump) dump->flush();
   const sim::Summary s = sim::summarize(sc, tr);
   sim::write_run(out, sc, tr, s);
   simulator.plant().write_outputs(out);  // rigid bodies: vehicles.csv (attitude, rotor thrusts)
   print_summary(sc, s, out);
+  if (dump) std::printf("qps        %ld written to %s\n", dump->count(), p.value("--dump-qp")->c_str());
   if (p.flag("--render")) {  // headless MuJoCo pictures: snapshots.png, video.mp4 (sim/src/render.cpp)
     for (const auto& f : sim::render_run(out, sc, tr, simulator.plant())) std::printf("render     %s\n", f.c_str());
   }

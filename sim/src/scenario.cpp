@@ -74,7 +74,7 @@ const std::vector<std::string> kTopKeys = {"name", "seed", "dt", "duration", "ag
 const std::vector<std::string> kControllerKeys = {
     "formulation", "architecture", "neighbour_prediction", "reference", "prediction_horizon", "control_horizon",
     "first_penalized_step", "consensus_weight", "control_weight", "velocity_limit", "collision", "connectivity",
-    "workspace", "deadlock", "max_neighbours", "max_sensed", "max_obstacles", "second_pass", "reference_step"};
+    "workspace", "deadlock", "max_neighbours", "max_sensed", "max_obstacles", "second_pass", "reference_step", "fast_path"};
 
 ConstraintMode constraint_mode(const std::string& s) {
   if (s == "none") return ConstraintMode::kNone;
@@ -296,6 +296,7 @@ struct Parser {
     if (n["max_obstacles"]) c.max_obstacles = static_cast<int>(r.integer(n["max_obstacles"], p + ".max_obstacles", 0, 100000));
     if (n["second_pass"]) s.second_pass = r.boolean(n["second_pass"], p + ".second_pass");
     if (n["reference_step"]) s.reference_step = r.positive(n["reference_step"], p + ".reference_step");
+    if (n["fast_path"]) c.fast_path = r.boolean(n["fast_path"], p + ".fast_path");
   }
 
   void parse(const YAML::Node& root) {
@@ -635,6 +636,7 @@ std::string write_scenario(const Scenario& s) {
   e << YAML::Key << "max_obstacles" << YAML::Value << c.max_obstacles;
   e << YAML::Key << "second_pass" << YAML::Value << s.second_pass;
   e << YAML::Key << "reference_step" << YAML::Value << Num{s.reference_step};
+  e << YAML::Key << "fast_path" << YAML::Value << c.fast_path;
   e << YAML::EndMap;
 
   e << YAML::Key << "noise" << YAML::Value << YAML::Flow << YAML::BeginMap << YAML::Key << "position_stddev"

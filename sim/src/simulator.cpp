@@ -349,6 +349,7 @@ Simulator::Simulator(const Scenario& scenario, SimulatorOptions options)
     if (!reference.empty()) f.predefined_reference = reference[i];
     try {
       a.controller = std::make_unique<Controller>(cs, f);
+      if (m.opt.qp_sink) a.controller->set_qp_sink(m.opt.qp_sink);
     } catch (const std::invalid_argument& e) {
       throw ScenarioError(m.sc.source + ": controller: " + e.what());
     }

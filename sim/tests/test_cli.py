@@ -207,6 +207,35 @@ class Cli(unittest.TestCase):
             self.assertAlmostEqual(e["realtime_factor"], 100.0 / e["step_ms_median"], delta=1e-6 * e["realtime_factor"])
         self.assertEqual(run("bench", "swarm", "--agents", "1").returncode, 2)
 
+    def test_dump_qp(self):
+        path = self.write("ok.yaml", GOOD)
+        dump = os.path.join(self.dir, "qps.jsonl")
+        r = run("run", path, "--out", os.path.join(self.dir, "q"), "--dump-qp", dump)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        with open(dump) as f:
+            lines = [json.loads(x) for x in f if x.strip()]
+        self.assertGreaterEqual(len(lines), 42)  # 2 quadcopters x 21 steps, at least one QP each
+        self.assertEqual({x["agent"] for x in lines}, {0, 1})
+        self.assertEqual(sorted({x["step"] for x in lines}), list(range(21)))
+        for q in lines:
+            n, m = q["n"], q["m"]
+            self.assertEqual(len(q["H"]), n * n)
+            self.assertEqual(len(q["A"]) if m else 0, m * n)
+            x = q["x"]
+            # The solution found satisfies its own bounds and rows (oracle: feasibility).
+            for i in range(n):
+                lo, hi = q["lb"][i], q["ub"][i]
+                self.assertTrue(lo is None or x[i] >= lo - 1e-7, (q["agent"], q["step"], i))
+                self.assertTrue(hi is None or x[i] <= hi + 1e-7, (q["agent"], q["step"], i))
+            for row in range(m):
+                ax = sum(q["A"][row * n + c] * x[c] for c in range(n))
+                self.assertLessEqual(ax, q["b"][row] + 1e-6 * max(1.0, abs(q["b"][row])))
+        # Invalid input: nothing written, not even the dump.
+        bad = self.write("bad.yaml", GOOD.replace("dt: 0.1", "dt: 0"))
+        dump2 = os.path.join(self.dir, "never.jsonl")
+        self.assertEqual(run("run", bad, "--dump-qp", dump2).returncode, 2)
+        self.assertFalse(os.path.exists(dump2))
+
     def test_plot_files(self):
         out = os.path.join(self.dir, "column")
         r = run("run", os.path.join(SOURCE, "scenarios", "gazebo_column.yaml"), "--out", out, "--plot")

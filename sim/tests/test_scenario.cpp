@@ -260,6 +260,7 @@ success: {formation_tolerance: 0.07, stop_when_settled: true}
   a.controller.consensus_weight = {20, 100, 3};
   a.controller.workspace = {true, Eigen::Vector3d(-3, -3, 0), Eigen::Vector3d(3, 3, 3)};
   a.second_pass = true;
+  a.controller.fast_path = false;
   a.dt = a.controller.period = 1.0 / 30.0;  // not a short decimal
   const std::string y = write_scenario(a);
   const Scenario b = parse_scenario(y, "written.yaml");
@@ -277,6 +278,7 @@ success: {formation_tolerance: 0.07, stop_when_settled: true}
   EXPECT_TRUE(b.controller.workspace.enabled);
   EXPECT_EQ(b.controller.workspace.min, a.controller.workspace.min);
   EXPECT_TRUE(b.second_pass);
+  EXPECT_FALSE(b.controller.fast_path);
   EXPECT_TRUE(b.success.stop_when_settled);
   EXPECT_EQ(b.seed, a.seed);
 }

@@ -28,6 +28,8 @@ struct SimulatorOptions {
   //! Called with every controller input just before the step (tests, tracing); null = none.
   //! Runs on the worker threads: keep it thread-safe or use threads = 1.
   std::function<void(int agent, const StepInput& input)> observer;
+  //! Receives every QP the controllers form (fmpc run --dump-qp); not owned; null = none.
+  QpSink* qp_sink = nullptr;
 };
 
 class Simulator {
