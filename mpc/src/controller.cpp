@@ -197,6 +197,8 @@ struct Controller::Impl {
   int n_groups = 0, n_slots = 0;
   qp::Solver solver;
 
+  std::vector<int> obs_idx;       //!< obstacles considered this step, nearest first
+  std::vector<double> obs_dist;
   std::vector<Eigen::Vector3d> plan_out, predicted_out;
   StepOutput out;
   QpSink* sink = nullptr;
@@ -281,6 +283,8 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   sel_group.assign(max_m, 0);
   Hq = Eigen::MatrixXd::Zero(n_max, n_max);
   fq = lbq = ubq = xq = Eigen::VectorXd::Zero(n_max);
+  obs_idx.assign(std::max(1, s.max_obstacles), 0);
+  obs_dist.assign(std::max(1, s.max_obstacles), 0.0);
   plan_out.assign(hu, Eigen::Vector3d::Zero());
   predicted_out.assign(hp, Eigen::Vector3d::Zero());
 }
@@ -440,10 +444,24 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
     }
   }
 
-  // Obstacles (Assumption 4: through the nearest point), nearest first up to the capacity.
-  const int n_obs = std::min<int>(static_cast<int>(in.obstacles.size()), s.max_obstacles);
+  // Obstacles (Assumption 4: through the nearest point), nearest first up to the capacity
+  // (insertion into a fixed buffer sorted by clearance).
+  int n_obs = 0;
+  for (int k = 0; k < static_cast<int>(in.obstacles.size()); ++k) {
+    const double c = clearance(in.obstacles[k], x0, planar);
+    if (!std::isfinite(c) || s.max_obstacles == 0) continue;
+    if (n_obs == s.max_obstacles && c >= obs_dist[n_obs - 1]) continue;
+    int at = n_obs < s.max_obstacles ? n_obs++ : n_obs - 1;
+    while (at > 0 && obs_dist[at - 1] > c) {
+      obs_dist[at] = obs_dist[at - 1];
+      obs_idx[at] = obs_idx[at - 1];
+      --at;
+    }
+    obs_dist[at] = c;
+    obs_idx[at] = k;
+  }
   for (int k = 0; k < n_obs; ++k) {
-    const Obstacle& ob = in.obstacles[k];
+    const Obstacle& ob = in.obstacles[obs_idx[k]];
     const int group = base_obstacle + k;
     const Eigen::Vector3d c0 = nearest_point(ob, x0, planar);
     Eigen::Vector3d away = masked(x0 - c0);

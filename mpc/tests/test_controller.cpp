@@ -257,6 +257,31 @@ TEST(Controller, StartingInsideTheSafetyDistanceRelaxesAndStaysFinite) {
   EXPECT_TRUE((out.command.array() >= s.velocity_min.array() - 1e-12).all());
 }
 
+TEST(Controller, NearestObstaclesFirstWhenBeyondCapacity) {
+  // Capacity 1: the near column must be the one avoided, whatever the order of the list.
+  ControllerSettings s;
+  s.max_obstacles = 1;
+  s.deadlock.enabled = false;
+  FormationData f;
+  f.id = 0;
+  f.predefined_reference.assign(200, Eigen::Vector3d(4, 0, 1));
+  s.reference = ReferenceKind::kPredefined;
+  Controller c(s, f);
+  std::vector<Obstacle> obs{Obstacle::cylinder(Eigen::Vector2d(50, 50), 0.1), Obstacle::cylinder(Eigen::Vector2d(2, 0.05), 0.2)};
+  StepInput in;
+  in.position = Eigen::Vector3d(0, 0, 1);
+  in.obstacles = obs;
+  double min_clear = 1e9;
+  for (int k = 0; k < 80; ++k) {
+    in.time = k * s.period;
+    const StepOutput& out = c.step(in);
+    in.position += s.period * out.command;
+    min_clear = std::min(min_clear, clearance(obs[1], in.position, true));
+  }
+  EXPECT_GE(min_clear, s.collision.safety_distance);
+  EXPECT_GT(in.position.x(), 3.0);  // got past it
+}
+
 TEST(Controller, GarbageInputGivesAFiniteFallbackNeverThrows) {
   ControllerSettings s;
   FormationData f;
