@@ -4,11 +4,11 @@
 # the opposite corners at swapped heights, so every path passes the column and the others.
 # Not given by the paper, chosen here: the start and target positions, D = 0.5, E = 3.5 (the target
 # square's 3-D diagonal is 2.87 m; the robust soft term acts within 0.5 m of E),
-# noise 0.01 m, lambda 10, gamma 1, sensing radius 5 m, duration 60 s.
+# noise 0.01 m, lambda 10, gamma 1, sensing radius 5 m, duration 20 s (the manoeuvre takes ~3 s).
 name: four quadcopters around a column
 seed: 1
 dt: 0.1
-duration: 60
+duration: 20
 agents:
   - {position: [-0.5, -0.5, 1.0], displacement: [1.5, 1.5, 1.5]}
   - {position: [1.5, -0.5, 1.5], displacement: [-0.5, 1.5, 1.0]}
