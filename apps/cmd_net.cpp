@@ -1,9 +1,230 @@
-// Placeholder: implemented by its component's work (see commands.hpp).
+// fmpc agent | world | launch | bench dds: the DDS deployment (net/, docs/dds.md).
+#include "args.hpp"
 #include "commands.hpp"
+
 #include <cstdio>
+
+#if defined(FMPC_NET_RUNTIME)
+#include <fmpc/net/runtime.hpp>
+#include <fmpc/sim/metrics.hpp>
+#include <fmpc/sim/scenario.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <numbers>
+#include <set>
+#include <stdexcept>
+#include <string>
+
 namespace fmpc::app {
-int cmd_agent(const Args&) { std::fputs("fmpc: 'agent' is not implemented yet\n", stderr); return 1; }
-int cmd_world(const Args&) { std::fputs("fmpc: 'world' is not implemented yet\n", stderr); return 1; }
-int cmd_launch(const Args&) { std::fputs("fmpc: 'launch' is not implemented yet\n", stderr); return 1; }
-int cmd_bench_dds(const Args&) { std::fputs("fmpc: 'bench dds' is not implemented yet\n", stderr); return 1; }
+
+namespace {
+
+const std::set<std::string> kRuntimeOptions = {
+    "--mode", "--domain", "--partition", "--dds-config", "--speed", "--duration", "--drop", "--delay",
+    "--stale-after", "--lost-after", "--lost-inflation", "--cmd-timeout", "--step-timeout", "--start-timeout",
+    "--neighbour-positions", "--lease", "--seed"};
+
+std::set<std::string> with(std::set<std::string> s, std::initializer_list<std::string> more) {
+  s.insert(more);
+  return s;
+}
+
+net::RuntimeOptions runtime_options(const ArgParser& p) {
+  net::RuntimeOptions o;
+  if (const auto m = p.value("--mode")) o.mode = net::parse_mode(*m);
+  o.dds.domain = static_cast<int>(p.integer("--domain", 0));
+  o.dds.partition = p.value("--partition").value_or("");
+  o.dds.config = p.value("--dds-config").value_or("");
+  o.dds = net::with_environment(o.dds);
+  o.dds.lease_duration = p.number("--lease", o.dds.lease_duration);
+  o.speed = p.number("--speed", o.speed);
+  o.duration = p.number("--duration", -1.0);
+  o.drop = p.number("--drop", 0.0);
+  o.delay = p.number("--delay", 0.0) * 1e-3;
+  o.stale_after = p.number("--stale-after", o.stale_after);
+  o.lost_after = p.number("--lost-after", o.lost_after);
+  o.lost_inflation = p.number("--lost-inflation", o.lost_inflation);
+  o.cmd_timeout = p.number("--cmd-timeout", o.cmd_timeout);
+  o.step_timeout = p.number("--step-timeout", o.step_timeout);
+  o.start_timeout = p.number("--start-timeout", o.start_timeout);
+  o.neighbour_positions = p.value("--neighbour-positions").value_or(o.neighbour_positions);
+  const long seed = p.integer("--seed", 0);
+  if (seed < 0) throw std::invalid_argument("--seed: " + std::to_string(seed) + " must be >= 0");
+  o.seed = static_cast<std::uint64_t>(seed);
+  o.validate();
+  return o;
+}
+
+const std::string& scenario_path(const ArgParser& p, const char* command) {
+  if (p.positionals().size() != 1)
+    throw std::invalid_argument(std::string("usage: fmpc ") + command + " SCENARIO [options] (see docs/dds.md)");
+  return p.positionals()[0];
+}
+
+}  // namespace
+
+int cmd_agent(const Args& args) {
+  const ArgParser p(args, with(kRuntimeOptions, {"--id", "--stats"}), {});
+  const auto sc = sim::load_scenario(scenario_path(p, "agent"));
+  if (!p.value("--id")) throw std::invalid_argument("--id I is required");
+  net::RuntimeOptions o = runtime_options(p);
+  o.stats = p.value("--stats").value_or("");
+  return net::run_agent(sc, static_cast<int>(p.integer("--id", -1)), o);
+}
+
+int cmd_world(const Args& args) {
+  const ArgParser p(args, with(kRuntimeOptions, {"--out"}), {});
+  const auto sc = sim::load_scenario(scenario_path(p, "world"));
+  net::RuntimeOptions o = runtime_options(p);
+  o.out = p.value("--out").value_or("out/world");
+  return net::run_world(sc, o);
+}
+
+namespace {
+
+net::KillSpec parse_kill(const std::string& s) {
+  const auto at = s.find('@');
+  try {
+    if (at == std::string::npos) throw std::invalid_argument("");
+    size_t used = 0;
+    net::KillSpec k;
+    k.agent = std::stoi(s.substr(0, at), &used);
+    if (used != at) throw std::invalid_argument("");
+    const std::string t = s.substr(at + 1);
+    k.time = std::stod(t, &used);
+    if (used != t.size() || !(k.time >= 0) || !std::isfinite(k.time)) throw std::invalid_argument("");
+    return k;
+  } catch (const std::exception&) {
+    throw std::invalid_argument("--kill: '" + s + "' must be AGENT@TIME, for example 2@5.5");
+  }
+}
+
+void print_launch_summary(const std::string& out) {
+  std::ifstream sf(out + "/summary.json"), mf(out + "/messages.json");
+  if (!sf || !mf) return;
+  const auto s = nlohmann::json::parse(sf, nullptr, false);
+  const auto m = nlohmann::json::parse(mf, nullptr, false);
+  if (s.is_discarded() || m.is_discarded()) return;
+  const auto& t = m["totals"];
+  std::printf("launch: %s, %d steps, success %s, final formation error %.4f m, collisions %d\n",
+              m["mode"].get<std::string>().c_str(), s.value("steps", 0), s.value("success", false) ? "yes" : "no",
+              s.value("final_formation_error", 0.0), s.value("collisions", 0));
+  std::printf("messages: sent %lld, received %lld, accepted %lld, invalid %lld, stale %lld, dropped (injected) %lld, "
+              "latency p50 %.0f us p99 %.0f us, missed deadlines %lld\n",
+              t["sent"].get<long long>(), t["received"].get<long long>(), t["accepted"].get<long long>(),
+              t["dropped_invalid"].get<long long>(), t["stale"].get<long long>(), t["dropped_injected"].get<long long>(),
+              t["latency_us"]["p50"].get<double>(), t["latency_us"]["p99"].get<double>(),
+              t["missed_deadlines"].get<long long>());
+  std::printf("outputs in %s (trajectory.csv, summary.json, messages.json, logs/)\n", out.c_str());
+}
+
+}  // namespace
+
+int cmd_launch(const Args& args) {
+  const ArgParser p(args, with(kRuntimeOptions, {"--out", "--kill", "--restart-after", "--timeout"}), {});
+  net::LaunchOptions lo;
+  lo.scenario_path = scenario_path(p, "launch");
+  const auto sc = sim::load_scenario(lo.scenario_path);
+  lo.runtime = runtime_options(p);
+  lo.out = p.value("--out").value_or("out/launch");
+  for (const auto& k : p.values("--kill")) lo.kills.push_back(parse_kill(k));
+  lo.restart_after = p.number("--restart-after", -1.0);
+  if (p.value("--restart-after") && !(lo.restart_after >= 0))
+    throw std::invalid_argument("--restart-after: must be >= 0");
+  lo.timeout = p.number("--timeout", lo.timeout);
+  const int rc = net::run_launch(sc, lo);
+  print_launch_summary(lo.out);
+  return rc;
+}
+
+int cmd_bench_dds(const Args& args) {
+  const ArgParser p(args, {"--agents", "--seconds", "--out", "--domain", "--rate"}, {});
+  const int n = static_cast<int>(p.integer("--agents", 16));
+  const double seconds = p.number("--seconds", 60.0);
+  const double rate = p.number("--rate", 10.0);
+  if (n < 2 || n > 64) throw std::invalid_argument("--agents: " + std::to_string(n) + " must be in [2, 64]");
+  if (!(seconds > 0)) throw std::invalid_argument("--seconds: must be positive");
+  if (!(rate > 0 && rate <= 100)) throw std::invalid_argument("--rate: must be in (0, 100] Hz");
+  const std::string out = p.value("--out").value_or("out/bench_dds");
+  std::filesystem::create_directories(out);
+  // n quadcopters on a 4-wide grid (1.5 m apart) going to a circle; each receives from its two
+  // neighbours on either side of the ring (4 neighbours).
+  sim::Scenario sc;
+  sc.name = "bench dds: " + std::to_string(n) + " quadcopters, grid to circle";
+  sc.dt = 1.0 / rate;
+  sc.duration = seconds;
+  sc.controller.period = sc.dt;
+  const double radius = std::max(2.0, 0.8 * n / (2 * std::numbers::pi) * 2.0);
+  for (int i = 0; i < n; ++i) {
+    sim::AgentSpec a;
+    a.position = {1.5 * (i % 4), 1.5 * (i / 4), 1.0};
+    const double phi = 2 * std::numbers::pi * i / n;
+    a.displacement = {radius * std::cos(phi), radius * std::sin(phi), 0.0};
+    sc.agents.push_back(a);
+  }
+  std::vector<std::pair<int, int>> edges;
+  for (int i = 0; i < n; ++i) {
+    edges.emplace_back(i, (i + 1) % n);
+    if (n > 4) edges.emplace_back(i, (i + 2) % n);
+  }
+  sc.adjacency = sim::undirected_graph(n, edges);
+  sc.controller.connectivity.constraints = ConstraintMode::kNone;
+  sc.controller.collision.sensing_radius = 5.0;
+  const std::string path = out + "/scenario_bench.yaml";
+  sim::write_file_atomic(path, sim::write_scenario(sc));
+  net::LaunchOptions lo;
+  lo.scenario_path = path;
+  lo.runtime.mode = net::TimingMode::kRealtime;
+  lo.runtime.dds.domain = static_cast<int>(p.integer("--domain", 0));
+  lo.runtime.dds = net::with_environment(lo.runtime.dds);
+  lo.out = out;
+  lo.timeout = seconds * 2 + 120;
+  const int rc = net::run_launch(sim::load_scenario(path), lo);
+  std::ifstream mf(out + "/messages.json");
+  const auto m = nlohmann::json::parse(mf, nullptr, false);
+  if (m.is_discarded()) return 1;
+  double cpu_max = 0, cpu_sum = 0;
+  int procs = 0;
+  for (const auto& a : m["agents"]) {
+    const double c = a["cpu_s"].get<double>();
+    cpu_sum += c;
+    cpu_max = std::max(cpu_max, c);
+    ++procs;
+  }
+  const auto& t = m["totals"];
+  std::printf("bench dds: %d agent processes, %.0f Hz realtime, %.0f s, loopback\n", n, rate, seconds);
+  std::printf("  missed deadlines   %lld (of %lld agent steps)\n", t["missed_deadlines"].get<long long>(),
+              static_cast<long long>(n * std::llround(seconds * rate)));
+  std::printf("  message latency    p50 %.0f us, p99 %.0f us, max %.0f us (%lld messages)\n",
+              t["latency_us"]["p50"].get<double>(), t["latency_us"]["p99"].get<double>(),
+              t["latency_us"]["max"].get<double>(), t["latency_us"]["count"].get<long long>());
+  if (procs > 0)
+    std::printf("  CPU per agent      mean %.1f %%, max %.1f %% of one core (%.2f s / %.2f s over %.0f s)\n",
+                100.0 * cpu_sum / procs / seconds, 100.0 * cpu_max / seconds, cpu_sum / procs, cpu_max, seconds);
+  if (m["world"].is_object())
+    std::printf("  world process      CPU %.1f %%, late ticks %lld\n", 100.0 * m["world"]["cpu_s"].get<double>() / seconds,
+                m["world"]["late_ticks"].get<long long>());
+  std::printf("  details: %s/messages.json\n", out.c_str());
+  return rc == 0 ? 0 : 1;
+}
+
 }  // namespace fmpc::app
+
+#else  // built without FMPC_WITH_DDS
+
+namespace fmpc::app {
+static int no_dds(const char* what) {
+  std::fprintf(stderr, "fmpc: '%s' needs the DDS runtime (configure with -DFMPC_WITH_DDS=ON)\n", what);
+  return 1;
+}
+int cmd_agent(const Args&) { return no_dds("agent"); }
+int cmd_world(const Args&) { return no_dds("world"); }
+int cmd_launch(const Args&) { return no_dds("launch"); }
+int cmd_bench_dds(const Args&) { return no_dds("bench dds"); }
+}  // namespace fmpc::app
+
+#endif

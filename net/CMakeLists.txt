@@ -19,6 +19,14 @@ add_library(fmpc::net ALIAS fmpc_net)
 target_include_directories(fmpc_net PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(fmpc_net PUBLIC fmpc::mpc fmpc_net_msgs CycloneDDS::ddsc PRIVATE fmpc_warnings)
 
+# The processes (agent, world, launch) need the simulator's scenarios, plants and metrics.
+if(TARGET fmpc_sim)
+  find_package(nlohmann_json 3 REQUIRED)
+  target_sources(fmpc_net PRIVATE src/signals.cpp src/runtime_common.cpp src/agent.cpp src/world.cpp src/launch.cpp)
+  target_link_libraries(fmpc_net PUBLIC fmpc::sim nlohmann_json::nlohmann_json)
+  target_compile_definitions(fmpc_net PUBLIC FMPC_NET_RUNTIME=1)
+endif()
+
 if(FMPC_BUILD_TESTS)
   add_subdirectory(tests)
 endif()

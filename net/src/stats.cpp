@@ -36,4 +36,11 @@ void LatencyHistogram::merge(const LatencyHistogram& o) {
   max_ = std::max(max_, o.max_);
 }
 
+void LatencyHistogram::add_bin(int b, std::int64_t count, double max) {
+  if (b < 0 || b >= kBins || count <= 0) return;
+  bins_[b] += count;
+  count_ += count;
+  max_ = std::max(max_, max);
+}
+
 }  // namespace fmpc::net

@@ -20,6 +20,9 @@ class LatencyHistogram {
   double quantile(double q) const;
   double max() const { return max_; }
   void merge(const LatencyHistogram& o);
+  //! Raw access for serialisation: bin b's count; add_bin() adds to it (and to the total).
+  std::int64_t bin(int b) const { return bins_[b]; }
+  void add_bin(int b, std::int64_t count, double max);
 
  private:
   std::array<std::int64_t, kBins> bins_{};

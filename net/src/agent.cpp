@@ -1,0 +1,530 @@
+// `fmpc agent`: one quadcopter's controller as its own process (runtime.hpp has the step
+// semantics). Nothing here assumes a simulation: it reads poses (motion capture) and its
+// neighbours' states, and writes its state and its velocity command.
+#include "runtime_common.hpp"
+#include "signals.hpp"
+
+#include <fmpc/mpc/controller.hpp>
+#include <fmpc/net/convert.hpp>
+#include <fmpc/net/dds.hpp>
+#include <fmpc/net/runtime.hpp>
+#include <fmpc/net/stats.hpp>
+#include <fmpc/net/topics.hpp>
+#include <fmpc/net/validate.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <limits>
+#include <memory>
+#include <random>
+#include <stdexcept>
+#include <vector>
+
+namespace fmpc::net {
+
+namespace {
+
+constexpr double kEps = 1e-9;
+constexpr int kQueue = 64;  //!< accepted messages waiting for their (delayed) release
+
+//! One neighbour j of this agent: its state topic, the delay queue, the latest released message.
+struct Neighbour {
+  int id = -1;
+  Reader<AgentStateMsg> reader;
+  std::array<AgentMessage, kQueue> queue{};
+  std::array<double, kQueue> release{};  //!< [s] simulated time from which queue[q] is usable
+  int head = 0, count = 0;
+  AgentMessage latest;
+  bool have = false;                     //!< latest is valid
+  bool lost = false;                     //!< currently treated as a static obstacle
+  double lost_since = 0.0;
+  std::int64_t stale_steps = 0, lost_steps = 0;
+  int matched = 0;                       //!< writers matched on its topic (0: gone)
+};
+
+struct LinkEvent {
+  int neighbour;
+  double lost_at;
+  double back_at;  //!< -1: still lost at the end
+};
+
+class Agent {
+ public:
+  Agent(const sim::Scenario& sc, int id, const RuntimeOptions& opt)
+      : sc_(sc), id_(id), opt_(opt), n_(sc.size()), dt_(sc.dt) {
+    const auto nb = sc.neighbours(id);
+    FormationData f;
+    f.id = id;
+    f.displacement = sc.agents[id].displacement;
+    for (int j : nb) f.neighbours.push_back({j, sc.agents[j].displacement});
+    if (sc.controller.reference == ReferenceKind::kPredefined) {  // Eq. 33 from z(0) = x(0) - d
+      std::vector<Eigen::Vector3d> z0;
+      for (const auto& a : sc.agents) z0.push_back(a.position - a.displacement);
+      f.predefined_reference = predefined_references(sc.adjacency, z0, sc.dt, sc.reference_step,
+                                                     sc.steps() + sc.controller.prediction_horizon + 1)[id];
+    }
+    controller_ = std::make_unique<Controller>(sc.controller, f);
+    validator_ = std::make_unique<MessageValidator>(id, n_, nb, opt.future_tolerance);
+    const std::uint64_t seed = (opt.seed != 0 ? opt.seed : sc.seed) * 0x9E3779B97F4A7C15ULL + static_cast<std::uint64_t>(id) + 1;
+    rng_.seed(seed);
+
+    detail::install_stop_handler();
+    participant_ = std::make_unique<Participant>(opt.dds);
+    guard_ = GuardCondition(*participant_);
+    detail::set_stop_guard(guard_.get());
+    ws_ = WaitSet(*participant_);
+    ws_.attach(guard_.get());
+    poses_.resize(n_);
+    pose_.resize(n_);
+    have_pose_.assign(n_, false);
+    for (int j = 0; j < n_; ++j) {
+      if (j != id && !sensing_needed()) continue;
+      poses_[j] = std::make_unique<Reader<PoseMsg>>(*participant_, pose_topic(j), kPoseQos);
+      ws_.attach(poses_[j]->condition());
+    }
+    enable_matched_status(poses_[id]->get(), false);
+    ws_.attach(poses_[id]->get());
+    for (int j : nb) {
+      auto& s = neighbours_.emplace_back(std::make_unique<Neighbour>());
+      s->id = j;
+      s->reader = Reader<AgentStateMsg>(*participant_, state_topic(j), kStateQos);
+      enable_matched_status(s->reader.get(), false);
+      ws_.attach(s->reader.condition());
+      ws_.attach(s->reader.get());
+    }
+    state_writer_ = Writer<AgentStateMsg>(*participant_, state_topic(id), kStateQos);
+    cmd_writer_ = Writer<VelocityCommandMsg>(*participant_, cmd_topic(id), kCmdQos);
+
+    // Buffers of the step, sized once.
+    inbox_.reserve(nb.size());
+    sensed_.reserve(sc.controller.max_sensed);
+    candidates_.reserve(n_);
+    obstacles_ = sc.obstacles;
+    base_obstacles_ = obstacles_.size();
+    obstacles_.reserve(base_obstacles_ + nb.size());
+  }
+
+  int run() {
+    if (!wait_ready()) {
+      std::fprintf(stderr, "fmpc agent %d: the world or a neighbour was not discovered within %.0f s\n", id_,
+                   opt_.start_timeout);
+      write_stats();
+      return 1;
+    }
+    if (opt_.mode == TimingMode::kLockstep) run_lockstep();
+    else run_realtime();
+    write_stats();
+    return 0;
+  }
+
+ private:
+  bool sensing_needed() const { return true; }  // poses of everyone: sensing and neighbour positions
+
+  //! Simulated time now (realtime; requires the epoch).
+  double now_sim() const { return static_cast<double>(dds_time() - epoch_ns_) * 1e-9 * opt_.speed; }
+  dds_time_t wall_of(double t) const { return epoch_ns_ + static_cast<dds_time_t>(t / opt_.speed * 1e9); }
+
+  bool world_gone() const { return seen_world_ && world_matched_ == 0; }
+  bool stopping() const { return detail::stop_requested() || world_gone(); }
+
+  //! Waits for the world's pose writers and every neighbour's state writer, then says "ready"
+  //! with a command of step -1 (the world starts only when every agent is ready).
+  bool wait_ready() {
+    const dds_time_t deadline = dds_time() + static_cast<dds_duration_t>(opt_.start_timeout * 1e9);
+    auto ready = [&] {
+      for (int j = 0; j < n_; ++j)
+        if (poses_[j] && poses_[j]->matched() == 0) return false;
+      for (const auto& s : neighbours_)
+        if (s->reader.matched() == 0) return false;
+      return cmd_writer_.matched() > 0;
+    };
+    while (!ready()) {
+      if (detail::stop_requested() || dds_time() > deadline) return false;
+      ws_.wait_until(std::min(deadline, dds_time() + DDS_MSECS(200)));
+      ingest();
+    }
+    seen_world_ = true;
+    VelocityCommandMsg c{};
+    c.id = id_;
+    c.step = -1;
+    c.status = 255;
+    cmd_writer_.write(c);
+    return true;
+  }
+
+  //! Takes every available sample: poses (latest), states (validated, maybe dropped, queued).
+  void ingest() {
+    // Matched counts (this also resets the matched statuses that wake the wait set).
+    world_matched_ = poses_[id_]->matched();
+    for (auto& sp : neighbours_) sp->matched = sp->reader.matched();
+    for (int j = 0; j < n_; ++j) {
+      if (!poses_[j]) continue;
+      poses_[j]->take([&](const PoseMsg& p, const dds_sample_info_t& info) {
+        if (p.id != j || !std::isfinite(p.stamp) || !std::isfinite(p.position.x) || !std::isfinite(p.position.y) ||
+            !std::isfinite(p.position.z)) {
+          ++bad_poses_;
+          return;
+        }
+        if (have_pose_[j] && p.stamp <= pose_[j].stamp) return;
+        pose_[j] = p;
+        have_pose_[j] = true;
+        if (j == id_ && epoch_ns_ == 0 && opt_.mode == TimingMode::kRealtime)  // clock of the mocap
+          epoch_ns_ = info.source_timestamp - static_cast<dds_time_t>(p.stamp / opt_.speed * 1e9);
+      });
+    }
+    const double now = validation_now();
+    for (auto& sp : neighbours_) {
+      Neighbour& s = *sp;
+      s.reader.take([&](const AgentStateMsg& d, const dds_sample_info_t& info) {
+        ++received_;
+        latency_.record(static_cast<double>(dds_time() - info.source_timestamp) * 1e-3);
+        from_dds(d, scratch_);
+        if (validator_->check(scratch_, s.id, now) != Verdict::kAccepted) return;
+        if (opt_.drop > 0.0 && uniform_(rng_) < opt_.drop) {
+          ++dropped_injected_;
+          return;
+        }
+        const double release = opt_.mode == TimingMode::kLockstep ? scratch_.stamp + dt_ + opt_.delay
+                                                                  : now_sim() + opt_.delay;
+        if (s.count == kQueue) {  // full: the oldest goes
+          s.head = (s.head + 1) % kQueue;
+          --s.count;
+          ++queue_overflow_;
+        }
+        const int slot = (s.head + s.count) % kQueue;
+        s.queue[slot] = scratch_;
+        s.release[slot] = release;
+        ++s.count;
+      });
+    }
+  }
+
+  double validation_now() const {
+    if (opt_.mode == TimingMode::kRealtime) return epoch_ns_ != 0 ? now_sim() : std::numeric_limits<double>::infinity();
+    // Lockstep: the world may be a step ahead of the pose this agent has taken.
+    return (have_pose_[id_] ? pose_[id_].stamp : 0.0) + dt_;
+  }
+
+  //! Moves the messages released by time t into `latest`.
+  void release(double t) {
+    for (auto& sp : neighbours_) {
+      Neighbour& s = *sp;
+      while (s.count > 0 && s.release[s.head] <= t + kEps) {
+        s.latest = s.queue[s.head];
+        s.have = true;
+        s.head = (s.head + 1) % kQueue;
+        --s.count;
+      }
+    }
+  }
+
+  //! Position of neighbour message m at time t: along its plan (Eq. 6), plan[s] over
+  //! [plan_stamp + sT, plan_stamp + (s+1)T), the last held; before plan_stamp, plan[0].
+  Eigen::Vector3d extrapolate(const AgentMessage& m, double t) const {
+    Eigen::Vector3d x = m.position;
+    if (m.plan_length == 0 || t <= m.stamp) return x;
+    double a = m.stamp;
+    while (a < t - kEps) {
+      const double rel = (a - m.plan_stamp) / dt_;
+      int s = rel < 0 ? 0 : static_cast<int>(std::floor(rel + kEps));
+      double b = rel < 0 ? m.plan_stamp : m.plan_stamp + (s + 1) * dt_;
+      if (s >= m.plan_length - 1) {
+        s = m.plan_length - 1;
+        b = t;
+      }
+      b = std::min(b, t);
+      // Whole periods use T itself, so that one step reproduces the plant's x + T u exactly.
+      const double len = std::abs((b - a) - dt_) < kEps ? dt_ : (b - a);
+      x += len * m.plan[s];
+      a = b;
+    }
+    return x;
+  }
+
+  //! Lockstep: can step k be computed (every live neighbour's state of step k-1 in)?
+  bool neighbours_in(long k) const {
+    if (k <= first_step_) return true;
+    const double need = (static_cast<double>(k) - 1) * dt_ - kEps;
+    const double active = (static_cast<double>(k) - 2) * dt_ - kEps;
+    for (const auto& s : neighbours_) {
+      if (s->matched == 0) continue;  // gone (its lease expired) or never there
+      const double last = validator_->last_stamp(s->id);
+      const bool awaited = k == first_step_ + 1 || last >= active;
+      if (awaited && last < need) return false;
+    }
+    return true;
+  }
+
+  bool poses_in(long k) const {
+    for (int j = 0; j < n_; ++j)
+      if (poses_[j] && (!have_pose_[j] || pose_[j].step < k)) {
+        return false;
+      }
+    return true;
+  }
+
+  void run_lockstep() {
+    long done = -1;
+    for (;;) {
+      // The next pose, then the other poses of that step and the neighbours' states of the previous.
+      dds_time_t new_pose_at = 0;
+      bool timed_out = false;
+      for (;;) {
+        ingest();
+        if (stopping()) return;
+        if (have_pose_[id_] && pose_[id_].step > done) {
+          const long k = pose_[id_].step;
+          if (first_step_ < 0) first_step_ = k;
+          if (new_pose_at == 0) new_pose_at = dds_time();
+          if (poses_in(k) && neighbours_in(k)) break;
+          if (static_cast<double>(dds_time() - new_pose_at) * 1e-9 > opt_.step_timeout) {
+            timed_out = true;
+            break;
+          }
+        }
+        ws_.wait(DDS_MSECS(200));
+      }
+      if (timed_out) ++missed_deadlines_;
+      done = pose_[id_].step;
+      step(pose_[id_].stamp, done, pose_[id_].stamp);
+    }
+  }
+
+  void run_realtime() {
+    // The epoch (mocap clock of t = 0) comes with the first own pose.
+    while (epoch_ns_ == 0) {
+      ingest();
+      if (stopping()) return;
+      ws_.wait(DDS_MSECS(200));
+    }
+    constexpr double kPhase = 0.5;  // half a period after the world's tick
+    long k = static_cast<long>(std::floor(now_sim() / dt_ - kPhase)) + 1;
+    for (;;) {
+      const double t_tick = (static_cast<double>(k) + kPhase) * dt_;
+      const dds_time_t tick = wall_of(t_tick);
+      while (dds_time() < tick) {
+        ingest();
+        if (stopping()) return;
+        ws_.wait_until(tick);
+      }
+      ingest();
+      if (stopping()) return;
+      if (!have_pose_[id_]) {
+        ++k;
+        continue;
+      }
+      const double t_pose = pose_[id_].stamp;
+      if (t_pose < t_tick - 1.5 * dt_) ++stale_pose_ticks_;
+      step(t_pose, pose_[id_].step, now_sim());
+      // Deadline: the world's next tick after the pose it used.
+      const double deadline = (std::floor(t_pose / dt_ + kEps) + 1) * dt_;
+      if (dds_time() > wall_of(deadline)) ++missed_deadlines_;
+      // Next tick in the future (ticks already passed are missed too).
+      const long next = static_cast<long>(std::floor(now_sim() / dt_ - kPhase)) + 1;
+      if (next > k + 1) missed_deadlines_ += next - k - 1;
+      k = std::max(k + 1, next);
+    }
+  }
+
+  //! One control step at time t (own pose stamp), step index k; messages released by `avail`.
+  void step(double t, long k, double avail) {
+    if (start_time_ < 0) start_time_ = t;
+    release(opt_.mode == TimingMode::kLockstep ? t : avail);
+    const bool mocap = opt_.neighbour_positions == "mocap";
+    const bool planar = sc_.planar();
+    inbox_.clear();
+    obstacles_.resize(base_obstacles_);
+    for (auto& sp : neighbours_) {
+      Neighbour& s = *sp;
+      const bool pose_ok = have_pose_[s.id] && pose_[s.id].stamp <= t + kEps && pose_[s.id].stamp >= t - opt_.lost_after;
+      const double heard = s.have ? s.latest.stamp : start_time_;
+      const double age = t - heard;
+      const bool lost = age > opt_.lost_after + kEps;
+      if (lost != s.lost) {
+        s.lost = lost;
+        if (lost) events_.push_back({s.id, t, -1.0});
+        else
+          for (auto& e : events_)
+            if (e.neighbour == s.id && e.back_at < 0) e.back_at = t;
+      }
+      if (lost) {
+        // Past the second threshold: a static obstacle at its last known position, no
+        // consensus / connectivity term (it is not passed as a neighbour message).
+        ++s.lost_steps;
+        const Eigen::Vector3d at =
+            pose_ok ? from_dds(pose_[s.id].position) : (s.have ? extrapolate(s.latest, heard) : sc_.agents[s.id].position);
+        obstacles_.push_back(planar ? Obstacle::cylinder(at.head<2>(), opt_.lost_inflation)
+                                    : Obstacle::sphere(at, opt_.lost_inflation));
+        continue;
+      }
+      if (age > opt_.stale_after + kEps) ++s.stale_steps;  // predicted from its last plan
+      AgentMessage& m = inbox_.emplace_back();
+      if (s.have) {
+        m = s.latest;
+        if (mocap && pose_ok && pose_[s.id].stamp >= m.stamp - kEps) {
+          m.position = from_dds(pose_[s.id].position);
+          m.stamp = pose_[s.id].stamp;
+        } else {
+          m.position = extrapolate(s.latest, t);
+          m.stamp = t;
+        }
+      } else if (pose_ok) {  // not heard yet (the first step): its position, no plan
+        m.id = s.id;
+        m.stamp = pose_[s.id].stamp;
+        m.position = from_dds(pose_[s.id].position);
+        m.plan_stamp = m.stamp;
+        m.plan_length = 0;
+      } else {
+        inbox_.pop_back();
+      }
+    }
+    // Sensing: every other quadcopter within the sensing radius (collision plane), nearest first.
+    const Eigen::Vector3d xi = from_dds(pose_[id_].position);
+    candidates_.clear();
+    const auto& cs = sc_.controller.collision;
+    for (int j = 0; j < n_; ++j) {
+      if (j == id_ || !have_pose_[j] || pose_[j].stamp < t - opt_.lost_after) continue;
+      const Eigen::Vector3d d = from_dds(pose_[j].position) - xi;
+      const double dist = planar ? d.head<2>().norm() : d.norm();
+      if (dist <= cs.sensing_radius) candidates_.emplace_back(dist, j);
+    }
+    const size_t keep = std::min(candidates_.size(), static_cast<size_t>(sc_.controller.max_sensed));
+    std::partial_sort(candidates_.begin(), candidates_.begin() + static_cast<std::ptrdiff_t>(keep), candidates_.end());
+    sensed_.resize(keep);
+    for (size_t q = 0; q < keep; ++q)
+      sensed_[q] = SensedAgent{candidates_[q].second, from_dds(pose_[candidates_[q].second].position)};
+
+    StepInput in;
+    in.time = t;
+    in.position = xi;
+    in.messages = inbox_;
+    in.sensed = sensed_;
+    in.obstacles = obstacles_;
+    const StepOutput& out = controller_->step(in);
+    Eigen::Vector3d u = out.command;
+    std::uint8_t status = static_cast<std::uint8_t>(out.status);
+    if (!u.allFinite()) {  // never send a NaN to a vehicle
+      u.setZero();
+      status = static_cast<std::uint8_t>(StepStatus::kFallback);
+    }
+    ++statuses_[std::min<int>(status, 2)];
+    solve_.record(out.solve_us);
+
+    const AgentMessage msg = controller_->message(in);
+    to_dds(msg, state_out_);
+    if (state_writer_.write(state_out_)) ++sent_states_;
+    VelocityCommandMsg c{};
+    c.id = id_;
+    c.step = k;
+    c.stamp = t;
+    c.velocity = to_dds(u);
+    c.status = status;
+    c.solve_us = out.solve_us;
+    if (cmd_writer_.write(c)) ++sent_cmds_;
+    ++steps_;
+  }
+
+  void write_stats() const {
+    if (opt_.stats.empty()) return;
+    nlohmann::json j;
+    j["agent"] = id_;
+    j["mode"] = to_string(opt_.mode);
+    j["steps"] = steps_;
+    j["sent"] = {{"state", sent_states_}, {"cmd", sent_cmds_}};
+    j["received"] = received_;
+    const auto& c = validator_->counters();
+    j["accepted"] = c.accepted();
+    j["dropped_invalid"] = c.invalid();
+    nlohmann::json reasons = nlohmann::json::object();
+    for (int v = 1; v < kVerdictCount; ++v)
+      if (v != static_cast<int>(Verdict::kStale)) reasons[to_string(static_cast<Verdict>(v))] = c.by_verdict[v];
+    j["invalid_by_reason"] = reasons;
+    j["stale"] = c.stale();
+    j["dropped_injected"] = dropped_injected_;
+    j["queue_overflow"] = queue_overflow_;
+    j["bad_poses"] = bad_poses_;
+    j["latency_us"] = {{"count", latency_.count()}, {"p50", latency_.quantile(0.5)}, {"p99", latency_.quantile(0.99)},
+                       {"max", latency_.max()}};
+    nlohmann::json bins = nlohmann::json::object();  // sparse, for merging in messages.json
+    for (int b = 0; b < LatencyHistogram::kBins; ++b)
+      if (latency_.bin(b) > 0) bins[std::to_string(b)] = latency_.bin(b);
+    j["latency_bins"] = bins;
+    j["solve_us"] = {{"p50", solve_.quantile(0.5)}, {"p99", solve_.quantile(0.99)}, {"max", solve_.max()}};
+    j["missed_deadlines"] = missed_deadlines_;
+    j["stale_pose_ticks"] = stale_pose_ticks_;
+    j["statuses"] = {{"optimal", statuses_[0]}, {"relaxed", statuses_[1]}, {"fallback", statuses_[2]}};
+    nlohmann::json nb = nlohmann::json::array();
+    for (const auto& s : neighbours_)
+      nb.push_back({{"id", s->id}, {"predicted_steps", s->stale_steps}, {"lost_steps", s->lost_steps}});
+    j["neighbours"] = nb;
+    nlohmann::json ev = nlohmann::json::array();
+    for (const auto& e : events_)
+      ev.push_back({{"neighbour", e.neighbour}, {"lost_at", e.lost_at},
+                    {"back_at", e.back_at < 0 ? nlohmann::json(nullptr) : nlohmann::json(e.back_at)}});
+    j["lost_links"] = ev;
+    j["cpu_s"] = process_cpu_seconds();
+    std::ofstream f(opt_.stats + ".tmp");
+    f << j.dump(2) << "\n";
+    f.close();
+    std::rename((opt_.stats + ".tmp").c_str(), opt_.stats.c_str());
+  }
+
+  const sim::Scenario sc_;
+  const int id_;
+  const RuntimeOptions opt_;
+  const int n_;
+  const double dt_;
+  std::unique_ptr<Controller> controller_;
+  std::unique_ptr<MessageValidator> validator_;
+  std::mt19937_64 rng_;
+  std::uniform_real_distribution<double> uniform_{0.0, 1.0};
+
+  std::unique_ptr<Participant> participant_;
+  GuardCondition guard_;
+  WaitSet ws_;
+  std::vector<std::unique_ptr<Reader<PoseMsg>>> poses_;  //!< (n) null where not read
+  std::vector<PoseMsg> pose_;                            //!< (n) latest pose of each
+  std::vector<char> have_pose_;
+  std::vector<std::unique_ptr<Neighbour>> neighbours_;
+  Writer<AgentStateMsg> state_writer_;
+  Writer<VelocityCommandMsg> cmd_writer_;
+  dds_time_t epoch_ns_ = 0;
+  bool seen_world_ = false;
+  int world_matched_ = 0;
+  long first_step_ = -1;
+  double start_time_ = -1.0;
+
+  std::vector<AgentMessage> inbox_;
+  std::vector<SensedAgent> sensed_;
+  std::vector<std::pair<double, int>> candidates_;
+  std::vector<Obstacle> obstacles_;
+  size_t base_obstacles_ = 0;
+  AgentMessage scratch_;
+  AgentStateMsg state_out_{};
+
+  std::int64_t received_ = 0, dropped_injected_ = 0, queue_overflow_ = 0, bad_poses_ = 0;
+  std::int64_t sent_states_ = 0, sent_cmds_ = 0, steps_ = 0, missed_deadlines_ = 0, stale_pose_ticks_ = 0;
+  std::array<std::int64_t, 3> statuses_{};
+  LatencyHistogram latency_, solve_;
+  std::vector<LinkEvent> events_;
+};
+
+}  // namespace
+
+int run_agent(const sim::Scenario& scenario, int id, const RuntimeOptions& options) {
+  options.validate();
+  if (id < 0 || id >= scenario.size())
+    throw std::invalid_argument("--id: " + std::to_string(id) + " must be in [0, " + std::to_string(scenario.size() - 1) + "]");
+  if (!scenario.agents[id].controlled)
+    throw std::invalid_argument("--id: quadcopter " + std::to_string(id) + " is not controlled (the world holds it)");
+  check_supported(scenario);
+  Agent agent(with_duration(scenario, options), id, options);
+  return agent.run();
+}
+
+}  // namespace fmpc::net

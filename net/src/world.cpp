@@ -1,0 +1,310 @@
+// `fmpc world`: the stand-in for motion capture and the vehicles. Integrates the commanded
+// velocities through the simulator's Plant (sim/plant.hpp), adds the scenario's measurement
+// noise to the poses it publishes, publishes the states of uncontrolled (hovering) quadcopters,
+// and records the run like `fmpc run` (trajectory.csv, summary.json) plus world.json.
+#include "runtime_common.hpp"
+#include "signals.hpp"
+
+#include <fmpc/net/convert.hpp>
+#include <fmpc/net/dds.hpp>
+#include <fmpc/net/runtime.hpp>
+#include <fmpc/net/topics.hpp>
+#include <fmpc/sim/metrics.hpp>
+#include <fmpc/sim/plant.hpp>
+#include <fmpc/sim/simulator.hpp>
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <memory>
+#include <random>
+#include <vector>
+
+namespace fmpc::net {
+
+namespace {
+
+class World {
+ public:
+  World(const sim::Scenario& sc, const RuntimeOptions& opt) : sc_(sc), opt_(opt), n_(sc.size()), dt_(sc.dt) {
+    plant_ = sim::make_plant(sc_);
+    noise_.seed(sc_.seed * 0x2545F4914F6CDD1DULL + 17);
+    detail::install_stop_handler();
+    participant_ = std::make_unique<Participant>(opt.dds);
+    guard_ = GuardCondition(*participant_);
+    detail::set_stop_guard(guard_.get());
+    ws_ = WaitSet(*participant_);
+    ws_.attach(guard_.get());
+    cmds_.resize(n_);
+    cmd_.resize(n_);
+    have_cmd_.assign(n_, false);
+    ready_.assign(n_, false);
+    for (int i = 0; i < n_; ++i) {
+      pose_writers_.push_back(std::make_unique<Writer<PoseMsg>>(*participant_, pose_topic(i), kPoseQos));
+      if (sc_.agents[i].controlled) {
+        cmds_[i] = std::make_unique<Reader<VelocityCommandMsg>>(*participant_, cmd_topic(i), kCmdQos);
+        enable_matched_status(cmds_[i]->get(), false);
+        ws_.attach(cmds_[i]->condition());
+        ws_.attach(cmds_[i]->get());
+      } else {
+        state_writers_.emplace_back(i, std::make_unique<Writer<AgentStateMsg>>(*participant_, state_topic(i), kStateQos));
+      }
+    }
+    u_.assign(n_, Eigen::Vector3d::Zero());
+    status_.assign(n_, sim::AgentStatus::kUncontrolled);
+    solve_us_.assign(n_, 0.0f);
+    traj_.agents = n_;
+    traj_.reserve(n_, sc_.steps() + 2);
+  }
+
+  int run() {
+    if (!wait_ready()) {
+      std::fprintf(stderr, "fmpc world: agents not ready within %.0f s:", opt_.start_timeout);
+      for (int i = 0; i < n_; ++i)
+        if (sc_.agents[i].controlled && !ready_[i]) std::fprintf(stderr, " %d", i);
+      std::fprintf(stderr, "\n");
+      return 1;
+    }
+    const bool complete = opt_.mode == TimingMode::kLockstep ? run_lockstep() : run_realtime();
+    finish(complete);
+    return 0;
+  }
+
+ private:
+  void ingest() {
+    for (int i = 0; i < n_; ++i) {
+      if (!cmds_[i]) continue;
+      cmds_[i]->matched();  // resets the matched status
+      cmds_[i]->take([&](const VelocityCommandMsg& c, const dds_sample_info_t&) {
+        if (c.id != i) return;
+        if (c.step < 0) {
+          ready_[i] = true;
+          return;
+        }
+        const Eigen::Vector3d v = from_dds(c.velocity);
+        if (!v.allFinite() || !std::isfinite(c.stamp)) {
+          ++bad_cmds_;
+          return;
+        }
+        ++cmds_received_;
+        if (have_cmd_[i] && c.stamp < cmd_[i].stamp) return;
+        cmd_[i] = c;
+        have_cmd_[i] = true;
+      });
+    }
+  }
+
+  bool wait_ready() {
+    const dds_time_t deadline = dds_time() + static_cast<dds_duration_t>(opt_.start_timeout * 1e9);
+    for (;;) {
+      ingest();
+      bool all = true;
+      for (int i = 0; i < n_; ++i) all = all && (!sc_.agents[i].controlled || ready_[i]);
+      if (all) return true;
+      if (detail::stop_requested() || dds_time() > deadline) return false;
+      ws_.wait_until(std::min(deadline, dds_time() + DDS_MSECS(200)));
+    }
+  }
+
+  //! Publishes the poses of step k (measured: with the scenario's noise) and the states of the
+  //! uncontrolled quadcopters (position, zero plan).
+  void publish(long k) {
+    const auto x = plant_->positions();
+    const double t = static_cast<double>(k) * dt_;
+    const double sd = sc_.noise.position_stddev;
+    for (int i = 0; i < n_; ++i) {
+      Eigen::Vector3d p = x[i];
+      if (sd > 0) p += sd * Eigen::Vector3d(gauss_(noise_), gauss_(noise_), gauss_(noise_));
+      measured_[i] = p;
+      PoseMsg m{};
+      m.id = i;
+      m.step = k;
+      m.stamp = t;
+      m.position = to_dds(p);
+      m.orientation = {0.0, 0.0, 0.0, 1.0};
+      if (pose_writers_[i]->write(m)) ++poses_sent_;
+    }
+    const bool share = sc_.controller.architecture == Architecture::kDistributed;
+    for (auto& [i, w] : state_writers_) {
+      AgentMessage m;
+      m.id = i;
+      m.stamp = t;
+      m.position = measured_[i];
+      m.plan_stamp = t;
+      m.plan_length = share ? sc_.controller.control_horizon : 0;  // hovering: a zero plan, truthfully
+      to_dds(m, state_out_);
+      w->write(state_out_);
+    }
+  }
+
+  //! The command applied to vehicle i over [t_k, t_k+1): the latest, or hover if none is fresh.
+  void take_commands(double t, bool lockstep, long k) {
+    for (int i = 0; i < n_; ++i) {
+      if (!sc_.agents[i].controlled) {
+        u_[i].setZero();
+        status_[i] = sim::AgentStatus::kUncontrolled;
+        solve_us_[i] = 0.0f;
+        continue;
+      }
+      const bool fresh = have_cmd_[i] && (lockstep ? cmd_[i].step == k : cmd_[i].stamp >= t - opt_.cmd_timeout - 1e-9);
+      if (fresh) {
+        u_[i] = from_dds(cmd_[i].velocity);
+        status_[i] = sim::agent_status(static_cast<StepStatus>(std::min<int>(cmd_[i].status, 2)));
+        solve_us_[i] = static_cast<float>(cmd_[i].solve_us);
+      } else {
+        u_[i].setZero();  // no (fresh) command: the vehicle hovers
+        status_[i] = sim::AgentStatus::kFallback;
+        solve_us_[i] = 0.0f;
+        ++held_;
+      }
+    }
+  }
+
+  void record(long k) {
+    traj_.step.push_back(static_cast<int>(k));
+    traj_.time.push_back(static_cast<double>(k) * dt_);
+    const auto x = plant_->positions();
+    for (int i = 0; i < n_; ++i) {
+      traj_.position.push_back(x[i]);
+      traj_.command.push_back(u_[i]);
+      traj_.status.push_back(status_[i]);
+      traj_.solve_us.push_back(solve_us_[i]);
+    }
+  }
+
+  //! The simulator's stop rule (sim/simulator.cpp): converged and settled, when asked for.
+  bool settled() {
+    if (!sc_.success.stop_when_settled) return false;
+    double speed = 0.0;
+    for (const auto& u : u_) speed = std::max(speed, u.cwiseAbs().maxCoeff());
+    if (speed <= sc_.success.settle_speed &&
+        sim::formation_error(plant_->positions(), sc_.agents) <= sc_.success.formation_tolerance)
+      ++settled_;
+    else
+      settled_ = 0;
+    return settled_ >= sc_.success.settle_steps;
+  }
+
+  bool answered(long k) const {
+    for (int i = 0; i < n_; ++i) {
+      if (!cmds_[i]) continue;
+      if (cmds_[i]->matched() == 0) continue;  // its process is gone (lease expired)
+      if (!have_cmd_[i] || cmd_[i].step < k) return false;
+    }
+    return true;
+  }
+
+  bool run_lockstep() {
+    const int steps = sc_.steps();
+    for (long k = 0;; ++k) {
+      publish(k);
+      const dds_time_t deadline = dds_time() + static_cast<dds_duration_t>(opt_.step_timeout * 1e9);
+      for (;;) {
+        ingest();
+        if (detail::stop_requested()) return false;
+        if (answered(k)) break;
+        if (dds_time() > deadline) {
+          ++timeouts_;
+          break;
+        }
+        ws_.wait_until(std::min(deadline, dds_time() + DDS_MSECS(200)));
+      }
+      take_commands(static_cast<double>(k) * dt_, true, k);
+      record(k);
+      const bool stop = settled();
+      if (k >= steps || stop) {
+        traj_.stopped_early = stop && k < steps;
+        return true;
+      }
+      plant_->advance(u_, dt_);
+    }
+  }
+
+  bool run_realtime() {
+    const int steps = sc_.steps();
+    epoch_ = dds_time() + DDS_MSECS(200);
+    auto wall = [&](double t) { return epoch_ + static_cast<dds_time_t>(t / opt_.speed * 1e9); };
+    for (long k = 0;; ++k) {
+      const dds_time_t tick = wall(static_cast<double>(k) * dt_);
+      while (dds_time() < tick) {
+        ingest();
+        if (detail::stop_requested()) return false;
+        ws_.wait_until(tick);
+      }
+      ingest();
+      if (static_cast<double>(dds_time() - tick) * 1e-9 * opt_.speed > 0.5 * dt_) ++late_ticks_;
+      if (k > 0) {  // u(k-1): the latest commands, applied over [t_k-1, t_k)
+        const double t_prev = static_cast<double>(k - 1) * dt_;
+        take_commands(t_prev, false, k - 1);
+        record(k - 1);
+        const bool stop = settled();
+        if (k - 1 >= steps || stop) {
+          traj_.stopped_early = stop && k - 1 < steps;
+          return true;
+        }
+        plant_->advance(u_, dt_);
+      }
+      publish(k);
+    }
+  }
+
+  void finish(bool complete) {
+    if (opt_.out.empty()) return;
+    std::filesystem::create_directories(opt_.out);
+    if (traj_.records() > 0) {
+      const sim::Summary summary = sim::summarize(sc_, traj_);
+      sim::write_run(opt_.out, sc_, traj_, summary);
+    }
+    nlohmann::json j;
+    j["mode"] = to_string(opt_.mode);
+    j["complete"] = complete;
+    j["steps"] = traj_.records();
+    j["poses_sent"] = poses_sent_;
+    j["commands_received"] = cmds_received_;
+    j["invalid_commands"] = bad_cmds_;
+    j["held_vehicle_steps"] = held_;
+    j["lockstep_timeouts"] = timeouts_;
+    j["late_ticks"] = late_ticks_;
+    j["cpu_s"] = process_cpu_seconds();
+    sim::write_file_atomic(opt_.out + "/world.json", j.dump(2) + "\n");
+  }
+
+  const sim::Scenario sc_;
+  const RuntimeOptions opt_;
+  const int n_;
+  const double dt_;
+  std::unique_ptr<sim::Plant> plant_;
+  std::mt19937_64 noise_;
+  std::normal_distribution<double> gauss_{0.0, 1.0};
+  std::unique_ptr<Participant> participant_;
+  GuardCondition guard_;
+  WaitSet ws_;
+  std::vector<std::unique_ptr<Writer<PoseMsg>>> pose_writers_;
+  std::vector<std::pair<int, std::unique_ptr<Writer<AgentStateMsg>>>> state_writers_;
+  std::vector<std::unique_ptr<Reader<VelocityCommandMsg>>> cmds_;  //!< (n) null if uncontrolled
+  std::vector<VelocityCommandMsg> cmd_;
+  std::vector<char> have_cmd_, ready_;
+  std::vector<Eigen::Vector3d> u_;
+  std::vector<Eigen::Vector3d> measured_ = std::vector<Eigen::Vector3d>(static_cast<size_t>(n_));
+  std::vector<sim::AgentStatus> status_;
+  std::vector<float> solve_us_;
+  sim::Trajectory traj_;
+  AgentStateMsg state_out_{};
+  dds_time_t epoch_ = 0;
+  int settled_ = 0;
+  std::int64_t poses_sent_ = 0, cmds_received_ = 0, bad_cmds_ = 0, held_ = 0, timeouts_ = 0, late_ticks_ = 0;
+};
+
+}  // namespace
+
+int run_world(const sim::Scenario& scenario, const RuntimeOptions& options) {
+  options.validate();
+  check_supported(scenario);
+  World world(with_duration(scenario, options), options);
+  return world.run();
+}
+
+}  // namespace fmpc::net
