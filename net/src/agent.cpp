@@ -182,7 +182,8 @@ class Agent {
       Neighbour& s = *sp;
       s.reader.take([&](const AgentStateMsg& d, const dds_sample_info_t& info) {
         ++received_;
-        latency_.record(static_cast<double>(dds_time() - info.source_timestamp) * 1e-3);
+        // Latency of live samples only (not the history a late joiner receives).
+        if (info.source_timestamp >= created_) latency_.record(static_cast<double>(dds_time() - info.source_timestamp) * 1e-3);
         from_dds(d, scratch_);
         if (validator_->check(scratch_, s.id, now) != Verdict::kAccepted) return;
         if (opt_.drop > 0.0 && uniform_(rng_) < opt_.drop) {
@@ -190,7 +191,8 @@ class Agent {
           return;
         }
         const double release = opt_.mode == TimingMode::kLockstep ? scratch_.stamp + dt_ + opt_.delay
-                                                                  : now_sim() + opt_.delay;
+                               : epoch_ns_ != 0                   ? now_sim() + opt_.delay
+                                                                  : -std::numeric_limits<double>::infinity();
         if (s.count == kQueue) {  // full: the oldest goes
           s.head = (s.head + 1) % kQueue;
           --s.count;
@@ -415,9 +417,14 @@ class Agent {
     ++statuses_[std::min<int>(status, 2)];
     solve_.record(out.solve_us);
 
-    const AgentMessage msg = controller_->message(in);
-    to_dds(msg, state_out_);
-    if (state_writer_.write(state_out_)) ++sent_states_;
+    // The state, unless it repeats the last one's stamp (no new pose since: receivers would drop
+    // it as stale); the command is sent either way.
+    if (t > last_sent_stamp_) {
+      const AgentMessage msg = controller_->message(in);
+      to_dds(msg, state_out_);
+      if (state_writer_.write(state_out_)) ++sent_states_;
+      last_sent_stamp_ = t;
+    }
     VelocityCommandMsg c{};
     c.id = id_;
     c.step = k;
@@ -494,10 +501,12 @@ class Agent {
   Writer<AgentStateMsg> state_writer_;
   Writer<VelocityCommandMsg> cmd_writer_;
   dds_time_t epoch_ns_ = 0;
+  const dds_time_t created_ = dds_time();
   bool seen_world_ = false;
   int world_matched_ = 0;
   long first_step_ = -1;
   double start_time_ = -1.0;
+  double last_sent_stamp_ = -std::numeric_limits<double>::infinity();
 
   std::vector<AgentMessage> inbox_;
   std::vector<SensedAgent> sensed_;

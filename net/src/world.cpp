@@ -257,6 +257,16 @@ class World {
     if (traj_.records() > 0) {
       const sim::Summary summary = sim::summarize(sc_, traj_);
       sim::write_run(opt_.out, sc_, traj_, summary);
+      // The positions to the last bit (trajectory.csv rounds to 1e-6 m), for comparisons.
+      std::string exact = "step,agent,x,y,z\n";
+      char line[160];
+      for (int r = 0; r < traj_.records(); ++r)
+        for (int i = 0; i < n_; ++i) {
+          const auto& x = traj_.x(r, i);
+          std::snprintf(line, sizeof line, "%d,%d,%.17g,%.17g,%.17g\n", traj_.step[r], i, x.x(), x.y(), x.z());
+          exact += line;
+        }
+      sim::write_file_atomic(opt_.out + "/positions_exact.csv", exact);
     }
     nlohmann::json j;
     j["mode"] = to_string(opt_.mode);

@@ -5,3 +5,13 @@ target_link_libraries(net_echo_peer PRIVATE fmpc::net fmpc_warnings)
 fmpc_add_gtest(net_dds_test SOURCES test_dds.cpp LIBS fmpc::net)
 target_compile_definitions(net_dds_test PRIVATE FMPC_NET_ECHO_PEER="$<TARGET_FILE:net_echo_peer>")
 add_dependencies(net_dds_test net_echo_peer)
+
+# Several processes on loopback. Not fmpc_add_gtest: these need a CTest timeout (a backstop; each
+# test also kills its process group after its own timeout).
+if(TARGET fmpc_sim)
+  add_executable(net_launch_test test_launch.cpp)
+  target_link_libraries(net_launch_test PRIVATE fmpc::net fmpc::sim GTest::gtest GTest::gtest_main fmpc_warnings)
+  target_compile_definitions(net_launch_test PRIVATE FMPC_EXECUTABLE="$<TARGET_FILE:fmpc>")
+  add_dependencies(net_launch_test fmpc)
+  gtest_discover_tests(net_launch_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 150 LABELS net)
+endif()

@@ -37,8 +37,8 @@ inline std::string cmd_topic(int i) { return "rt/fmpc/agent" + std::to_string(i)
 // Every topic is reliable and transient-local: a sample written before the reader side has
 // discovered the writer is still delivered (volatile readers would miss it, and a lockstep agent
 // waiting for it would stall), and a (re)starting process gets the latest samples at once.
-//! Keep the last 16: a lockstep agent must see every state of the previous step.
-inline constexpr TopicQos kStateQos{true, 16, true};
+//! Keep the last 32: a lockstep agent must see every state of the previous step.
+inline constexpr TopicQos kStateQos{true, 32, true};
 //! Keep the last 1: only the latest pose matters.
 inline constexpr TopicQos kPoseQos{true, 1, true};
 //! Keep the last 4.

@@ -1,0 +1,364 @@
+// Multi-process tests of `fmpc launch` on loopback: the world and one agent process per
+// quadcopter. Each run gets its own DDS domain and partition, a hard timeout (the launch process
+// leads its own process group; the group is SIGKILLed if the run overstays or the test fails,
+// and every child also dies with its parent through PR_SET_PDEATHSIG). No sleeps: the waits are
+// on process exit (pidfd) and on DDS conditions.
+//
+// Oracles: lockstep positions against the in-process Simulator (to 1e-9); collisions, clearances
+// and the formation error recomputed here from the full-precision positions; message counts
+// against the exact numbers of malformed messages injected.
+#include "test_support.hpp"
+
+#include <fmpc/net/convert.hpp>
+#include <fmpc/net/dds.hpp>
+#include <fmpc/net/process.hpp>
+#include <fmpc/net/topics.hpp>
+#include <fmpc/sim/metrics.hpp>
+#include <fmpc/sim/paths.hpp>
+#include <fmpc/sim/scenario.hpp>
+#include <fmpc/sim/simulator.hpp>
+
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <limits>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+namespace fmpc::net {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct LaunchRun {
+  int exit_code = -1;
+  std::string dir;
+  nlohmann::json summary, messages;
+  // positions[step][agent]
+  std::vector<std::vector<Eigen::Vector3d>> x;
+};
+
+nlohmann::json read_json(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) return nullptr;
+  return nlohmann::json::parse(f, nullptr, false);
+}
+
+std::vector<std::vector<Eigen::Vector3d>> read_positions(const std::string& path, int n) {
+  std::vector<std::vector<Eigen::Vector3d>> x;
+  std::ifstream f(path);
+  std::string line;
+  std::getline(f, line);  // header
+  while (std::getline(f, line)) {
+    int step = 0, agent = 0;
+    double a = 0, b = 0, c = 0;
+    if (std::sscanf(line.c_str(), "%d,%d,%lf,%lf,%lf", &step, &agent, &a, &b, &c) != 5) continue;
+    if (static_cast<int>(x.size()) <= step) x.resize(step + 1, std::vector<Eigen::Vector3d>(n, Eigen::Vector3d::Constant(NAN)));
+    x[step][agent] = {a, b, c};
+  }
+  return x;
+}
+
+//! A started `fmpc launch`; the destructor kills its whole process group if it is still running.
+class Launch {
+ public:
+  Launch(const std::string& name, const sim::Scenario& sc, const std::vector<std::string>& extra)
+      : options_(test::unique_options(name)) {
+    dir_ = (fs::temp_directory_path() / ("fmpc-launch-" + name + "-" + std::to_string(getpid()))).string();
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    scenario_ = dir_ + "/input.yaml";
+    std::ofstream(scenario_) << sim::write_scenario(sc);
+    std::vector<std::string> argv = {FMPC_EXECUTABLE, "launch", scenario_, "--out", dir_ + "/out",
+                                     "--domain", std::to_string(options_.domain), "--partition", options_.partition,
+                                     "--timeout", "100"};
+    argv.insert(argv.end(), extra.begin(), extra.end());
+    std::printf("%s: domain %d partition %s\n", name.c_str(), options_.domain, options_.partition.c_str());
+    process_ = ChildProcess::spawn(argv, /*new_group=*/true, dir_ + "/launch.log", dir_ + "/launch.log");
+    n_ = sc.size();
+  }
+  ~Launch() { process_.stop(2.0); }  // SIGTERM, then SIGKILL to the group: no orphans
+
+  const DdsOptions& dds() const { return options_; }
+
+  //! Waits for the launch to finish (at most timeout_s) and reads its outputs.
+  LaunchRun finish(double timeout_s) {
+    LaunchRun r;
+    r.dir = dir_ + "/out";
+    if (!process_.wait(timeout_s)) {
+      ADD_FAILURE() << "fmpc launch did not finish within " << timeout_s << " s; log " << dir_ << "/launch.log";
+      process_.stop(2.0);
+      return r;
+    }
+    r.exit_code = process_.exit_code();
+    r.summary = read_json(r.dir + "/summary.json");
+    r.messages = read_json(r.dir + "/messages.json");
+    r.x = read_positions(r.dir + "/positions_exact.csv", n_);
+    if (r.exit_code != 0) {
+      std::ifstream f(dir_ + "/launch.log");
+      std::stringstream s;
+      s << f.rdbuf();
+      ADD_FAILURE() << "fmpc launch exited with " << r.exit_code << ":\n" << s.str();
+    }
+    return r;
+  }
+
+ private:
+  DdsOptions options_;
+  std::string dir_, scenario_;
+  ChildProcess process_;
+  int n_ = 0;
+};
+
+double planar_distance(const Eigen::Vector3d& a, const Eigen::Vector3d& b, bool planar) {
+  const Eigen::Vector3d d = a - b;
+  return planar ? d.head<2>().norm() : d.norm();
+}
+
+//! Smallest distance between two quadcopters over the run, among `who` (all if empty).
+double min_pair_distance(const LaunchRun& r, const sim::Scenario& sc, const std::vector<int>& who = {}) {
+  std::vector<int> ids = who;
+  if (ids.empty())
+    for (int i = 0; i < sc.size(); ++i) ids.push_back(i);
+  double m = std::numeric_limits<double>::infinity();
+  for (const auto& step : r.x)
+    for (size_t a = 0; a < ids.size(); ++a)
+      for (size_t b = a + 1; b < ids.size(); ++b) m = std::min(m, planar_distance(step[ids[a]], step[ids[b]], sc.planar()));
+  return m;
+}
+
+double min_obstacle_clearance(const LaunchRun& r, const sim::Scenario& sc) {
+  double m = std::numeric_limits<double>::infinity();
+  for (const auto& step : r.x)
+    for (const auto& x : step)
+      for (const auto& o : sc.obstacles) m = std::min(m, clearance(o, x, sc.planar()));
+  return m;
+}
+
+double final_formation_error(const LaunchRun& r, const sim::Scenario& sc) {
+  return sim::formation_error(r.x.back(), sc.agents);
+}
+
+//! The four-quadcopter column scenario (Sec. 4.2) when the controller flies it safely in the
+//! simulator with noise off; otherwise (a controller still in progress) four quadcopters widening
+//! a square, which even a consensus law flies safely. Either way `duration` seconds at most,
+//! stopping once settled.
+sim::Scenario test_scenario(double duration, bool* column = nullptr) {
+  sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/gazebo_column.yaml"));
+  sc.noise.position_stddev = 0.0;
+  sc.duration = duration;
+  sc.success.stop_when_settled = true;
+  {
+    sim::Simulator s(sc);
+    const auto summary = sim::summarize(sc, s.run());
+    if (summary.success) {
+      if (column) *column = true;
+      std::printf("scenario: gazebo_column (the simulator flies it safely in %d steps)\n", summary.steps);
+      return sc;
+    }
+  }
+  if (column) *column = false;
+  std::printf("scenario: widening square (the simulator does not fly gazebo_column safely yet)\n");
+  sc.name = "widening square";
+  sc.obstacles.clear();
+  const double s0 = 1.0, s1 = 2.0;
+  const std::vector<Eigen::Vector2d> corners = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
+  for (int i = 0; i < 4; ++i) {
+    sc.agents[i].position = {s0 * corners[i].x(), s0 * corners[i].y(), 1.0};
+    sc.agents[i].displacement = {s1 * corners[i].x(), s1 * corners[i].y(), 0.0};
+  }
+  sc.controller.connectivity.max_distance = 6.0;
+  sc.controller.collision.sensing_radius = 7.0;
+  sim::validate_scenario(sc);
+  return sc;
+}
+
+TEST(Launch, LockstepWithoutNoiseEqualsTheSimulatorStepForStep) {
+  sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/gazebo_column.yaml"));
+  sc.noise.position_stddev = 0.0;
+  sc.duration = 4.0;  // 41 steps
+  Launch l("lockstep", sc, {"--mode", "lockstep"});
+  const LaunchRun r = l.finish(90);
+  sim::Simulator s(sc);
+  const sim::Trajectory& t = s.run();
+  ASSERT_EQ(static_cast<int>(r.x.size()), t.records());
+  double worst = 0.0;
+  for (int k = 0; k < t.records(); ++k)
+    for (int i = 0; i < sc.size(); ++i) {
+      worst = std::max(worst, (r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff());
+      ASSERT_LE((r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff(), 1e-9) << "step " << k << " agent " << i;
+    }
+  std::printf("largest position difference to the simulator: %.3g m\n", worst);
+  EXPECT_EQ(r.messages["totals"]["dropped_invalid"], 0);
+}
+
+TEST(Launch, RealtimeReachesTheFormationWithoutCollisionOrLostLink) {
+  const sim::Scenario sc = test_scenario(30.0);
+  Launch l("realtime", sc, {"--mode", "realtime", "--speed", "2"});
+  const LaunchRun r = l.finish(90);
+  ASSERT_FALSE(r.x.empty());
+  const double D = sc.controller.collision.safety_distance;
+  EXPECT_GE(min_pair_distance(r, sc), D);
+  if (!sc.obstacles.empty()) {
+    EXPECT_GE(min_obstacle_clearance(r, sc), D);
+  }
+  EXPECT_LE(final_formation_error(r, sc), sc.success.formation_tolerance);
+  for (const auto& a : r.messages["agents"]) {
+    EXPECT_TRUE(a["lost_links"].empty()) << a.dump();
+    EXPECT_EQ(a["dropped_invalid"], 0);
+  }
+  std::printf("realtime: %zu steps, missed deadlines %lld, latency p50 %.0f us p99 %.0f us\n", r.x.size(),
+              r.messages["totals"]["missed_deadlines"].get<long long>(),
+              r.messages["totals"]["latency_us"]["p50"].get<double>(), r.messages["totals"]["latency_us"]["p99"].get<double>());
+}
+
+TEST(Launch, TwentyPercentLossAndHundredMillisecondDelayStillSafeAndConverged) {
+  const sim::Scenario sc = test_scenario(40.0);
+  Launch l("lossy", sc, {"--mode", "realtime", "--drop", "0.2", "--delay", "100"});
+  const LaunchRun r = l.finish(100);
+  ASSERT_FALSE(r.x.empty());
+  const double D = sc.controller.collision.safety_distance;
+  EXPECT_GE(min_pair_distance(r, sc), D);
+  if (!sc.obstacles.empty()) {
+    EXPECT_GE(min_obstacle_clearance(r, sc), D);
+  }
+  EXPECT_LE(final_formation_error(r, sc), sc.success.formation_tolerance);
+  // The injected loss happened, at about the rate asked for.
+  const auto& t = r.messages["totals"];
+  const double accepted = t["accepted"].get<double>();
+  const double dropped = t["dropped_injected"].get<double>();
+  ASSERT_GT(accepted, 100);
+  EXPECT_NEAR(dropped / accepted, 0.2, 0.06);
+}
+
+TEST(Launch, KilledAgentIsAvoidedAtItsLastPositionAndRejoinsWhenRestarted) {
+  sim::Scenario sc = test_scenario(30.0);
+  sc.success.stop_when_settled = false;  // the run must outlast the restart
+  sc.duration = 12.0;
+  // Agent 1 dies at t = 1 s; 3 s later it is started again and the formation completes.
+  Launch l("kill", sc, {"--mode", "realtime", "--speed", "2", "--kill", "1@1", "--restart-after", "3"});
+  const LaunchRun r = l.finish(90);
+  ASSERT_FALSE(r.x.empty());
+  const double D = sc.controller.collision.safety_distance;
+  EXPECT_GE(min_pair_distance(r, sc, {0, 2, 3}), D) << "collision among the survivors";
+  EXPECT_GE(min_pair_distance(r, sc), D) << "collision with the killed quadcopter";
+  if (!sc.obstacles.empty()) {
+    EXPECT_GE(min_obstacle_clearance(r, sc), D);
+  }
+  const auto& kills = r.messages["kills"];
+  ASSERT_EQ(kills.size(), 1u);
+  EXPECT_TRUE(kills[0]["killed"].get<bool>());
+  EXPECT_TRUE(kills[0]["restarted"].get<bool>());
+  // While dead, its vehicle hovered (once its last command timed out, 0.5 s by default): the
+  // position did not change until the restart.
+  const double cmd_timeout = 0.5;
+  const int k0 = static_cast<int>(std::ceil((kills[0]["killed_at"].get<double>() + cmd_timeout) / sc.dt)) + 2;
+  const int k1 = static_cast<int>(std::floor(kills[0]["restarted_at"].get<double>() / sc.dt)) - 1;
+  ASSERT_LT(k1, static_cast<int>(r.x.size()));
+  EXPECT_LE((r.x[k1][1] - r.x[k0][1]).norm(), 1e-12) << "a dead agent's vehicle must hold";
+  // Its neighbours reported the lost link, and it came back.
+  int reported = 0;
+  for (const auto& a : r.messages["agents"])
+    for (const auto& e : a["lost_links"])
+      if (e["neighbour"] == 1) {
+        ++reported;
+        EXPECT_FALSE(e["back_at"].is_null()) << a.dump();
+      }
+  EXPECT_EQ(reported, 3);
+  EXPECT_LE(final_formation_error(r, sc), sc.success.formation_tolerance) << "formation not completed after the restart";
+}
+
+TEST(Launch, MalformedMessagesAreDroppedCountedAndChangeNothing) {
+  sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/gazebo_column.yaml"));
+  sc.noise.position_stddev = 0.0;
+  sc.duration = 12.0;
+  Launch l("malformed", sc, {"--mode", "lockstep"});
+  // The test publisher: agent 1's state topic, in the run's domain and partition.
+  Participant p(l.dds());
+  Writer<AgentStateMsg> injector(p, state_topic(1), kStateQos);
+  Reader<AgentStateMsg> real(p, state_topic(1), kStateQos);
+  ASSERT_TRUE(injector.wait_matched(3, 60.0)) << "agents 0, 2, 3 not discovered";
+  // Wait (on DDS data) until agent 1 has spoken at t >= 1 s, so that stamp 0.5 is stale.
+  WaitSet ws(p);
+  ws.attach(real.condition());
+  double last = -1.0;
+  const dds_time_t deadline = dds_time() + DDS_SECS(60);
+  while (last < 1.0 && dds_time() < deadline) {
+    ws.wait_until(deadline);
+    real.take([&](const AgentStateMsg& s, const dds_sample_info_t&) { last = std::max(last, s.stamp); });
+  }
+  ASSERT_GE(last, 1.0);
+  AgentMessage m;
+  m.id = 1;
+  m.stamp = 0.5;
+  m.plan_stamp = 0.5;
+  m.plan_length = 10;
+  for (auto& u : m.plan) u.setZero();
+  AgentStateMsg d{};
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  std::map<std::string, int> injected;
+  auto send = [&](AgentMessage x, const std::string& why) {
+    to_dds(x, d);
+    ASSERT_TRUE(injector.write(d));
+    ++injected[why];
+  };
+  for (int r = 0; r < 3; ++r) {  // three batches of seven, each acknowledged before the next
+    AgentMessage wrong = m;
+    wrong.id = 2;  // agent 2's id on agent 1's topic
+    wrong.stamp = wrong.plan_stamp = 1e-3;
+    send(wrong, "wrong_topic");
+    AgentMessage unknown = m;
+    unknown.id = 9;
+    send(unknown, "unknown_sender");
+    AgentMessage bad = m;
+    bad.position.y() = nan;
+    send(bad, "non_finite");
+    AgentMessage bad_plan = m;
+    bad_plan.plan[3].z() = nan;
+    send(bad_plan, "non_finite");
+    send(m, "stale");  // stamp 0.5 < last accepted
+    AgentMessage future = m;
+    future.stamp = future.plan_stamp = 1e3;
+    send(future, "future_stamp");
+    AgentMessage length = m;
+    length.plan_length = 99;
+    send(length, "bad_plan_length");
+    ASSERT_EQ(dds_wait_for_acks(injector.get(), DDS_SECS(30)), DDS_RETCODE_OK);
+  }
+  const LaunchRun r = l.finish(90);
+  ASSERT_TRUE(r.messages.is_object());
+  int checked = 0;
+  for (const auto& a : r.messages["agents"]) {
+    const auto& reasons = a["invalid_by_reason"];
+    if (a["agent"] == 1) {  // it does not read its own topic
+      EXPECT_EQ(a["dropped_invalid"], 0);
+      continue;
+    }
+    ++checked;
+    for (const auto& [why, count] : injected) {
+      if (why == "stale") {
+        EXPECT_EQ(a["stale"], count) << a.dump();
+      } else {
+        EXPECT_EQ(reasons[why], count) << why << " " << a.dump();
+      }
+    }
+    EXPECT_EQ(a["dropped_invalid"], 3 * 6);
+  }
+  EXPECT_EQ(checked, 3);
+  // Nothing changed: the positions equal the simulator's.
+  sim::Simulator s(sc);
+  const sim::Trajectory& t = s.run();
+  ASSERT_EQ(static_cast<int>(r.x.size()), t.records());
+  for (int k = 0; k < t.records(); ++k)
+    for (int i = 0; i < sc.size(); ++i)
+      ASSERT_LE((r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff(), 1e-9) << "step " << k << " agent " << i;
+}
+
+}  // namespace
+}  // namespace fmpc::net
