@@ -19,6 +19,10 @@
 #include <fmpc/sim/simulator.hpp>
 
 #include <gtest/gtest.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/syscall.h>
+#include <unistd.h>
 #include <nlohmann/json.hpp>
 
 #include <cmath>
@@ -27,6 +31,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -86,6 +91,7 @@ class Launch {
   ~Launch() { process_.stop(2.0); }  // SIGTERM, then SIGKILL to the group: no orphans
 
   const DdsOptions& dds() const { return options_; }
+  ChildProcess& process() { return process_; }
 
   //! Waits for the launch to finish (at most timeout_s) and reads its outputs.
   LaunchRun finish(double timeout_s) {
@@ -200,7 +206,7 @@ TEST(Launch, LockstepWithoutNoiseEqualsTheSimulatorStepForStep) {
 
 TEST(Launch, RealtimeReachesTheFormationWithoutCollisionOrLostLink) {
   const sim::Scenario sc = test_scenario(30.0);
-  Launch l("realtime", sc, {"--mode", "realtime", "--speed", "2"});
+  Launch l("realtime", sc, {"--mode", "realtime"});
   const LaunchRun r = l.finish(90);
   ASSERT_FALSE(r.x.empty());
   const double D = sc.controller.collision.safety_distance;
@@ -263,37 +269,37 @@ TEST(Launch, KilledAgentIsAvoidedAtItsLastPositionAndRejoinsWhenRestarted) {
   ASSERT_LT(k1, static_cast<int>(r.x.size()));
   EXPECT_LE((r.x[k1][1] - r.x[k0][1]).norm(), 1e-12) << "a dead agent's vehicle must hold";
   // Its neighbours reported the lost link, and it came back.
-  int reported = 0;
+  std::set<int> reported;
   for (const auto& a : r.messages["agents"])
     for (const auto& e : a["lost_links"])
       if (e["neighbour"] == 1) {
-        ++reported;
+        reported.insert(a["agent"].get<int>());
         EXPECT_FALSE(e["back_at"].is_null()) << a.dump();
       }
-  EXPECT_EQ(reported, 3);
+  EXPECT_EQ(reported, (std::set<int>{0, 2, 3}));
   EXPECT_LE(final_formation_error(r, sc), sc.success.formation_tolerance) << "formation not completed after the restart";
 }
 
 TEST(Launch, MalformedMessagesAreDroppedCountedAndChangeNothing) {
   sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/gazebo_column.yaml"));
   sc.noise.position_stddev = 0.0;
-  sc.duration = 12.0;
+  sc.duration = 40.0;  // long enough (about 4 s of wall clock) to outlast the injection
   Launch l("malformed", sc, {"--mode", "lockstep"});
   // The test publisher: agent 1's state topic, in the run's domain and partition.
   Participant p(l.dds());
   Writer<AgentStateMsg> injector(p, state_topic(1), kStateQos);
   Reader<AgentStateMsg> real(p, state_topic(1), kStateQos);
-  ASSERT_TRUE(injector.wait_matched(3, 60.0)) << "agents 0, 2, 3 not discovered";
-  // Wait (on DDS data) until agent 1 has spoken at t >= 1 s, so that stamp 0.5 is stale.
+  ASSERT_TRUE(injector.wait_matched(4, 60.0)) << "agents 0, 2, 3 (and our own reader) not discovered";
+  // Wait (on DDS data) until agent 1 has spoken at t >= 0.6 s, so that stamp 0.5 is stale.
   WaitSet ws(p);
   ws.attach(real.condition());
   double last = -1.0;
   const dds_time_t deadline = dds_time() + DDS_SECS(60);
-  while (last < 1.0 && dds_time() < deadline) {
+  while (last < 0.6 && dds_time() < deadline) {
     ws.wait_until(deadline);
     real.take([&](const AgentStateMsg& s, const dds_sample_info_t&) { last = std::max(last, s.stamp); });
   }
-  ASSERT_GE(last, 1.0);
+  ASSERT_GE(last, 0.6);
   AgentMessage m;
   m.id = 1;
   m.stamp = 0.5;
@@ -331,6 +337,7 @@ TEST(Launch, MalformedMessagesAreDroppedCountedAndChangeNothing) {
     send(length, "bad_plan_length");
     ASSERT_EQ(dds_wait_for_acks(injector.get(), DDS_SECS(30)), DDS_RETCODE_OK);
   }
+  ASSERT_EQ(injector.matched(), 4) << "the run ended before every injected message was acknowledged";
   const LaunchRun r = l.finish(90);
   ASSERT_TRUE(r.messages.is_object());
   int checked = 0;
@@ -358,6 +365,55 @@ TEST(Launch, MalformedMessagesAreDroppedCountedAndChangeNothing) {
   for (int k = 0; k < t.records(); ++k)
     for (int i = 0; i < sc.size(); ++i)
       ASSERT_LE((r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff(), 1e-9) << "step " << k << " agent " << i;
+}
+
+TEST(Launch, ChildrenDieWithTheLauncherEvenOnSigkill) {
+  sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/gazebo_column.yaml"));
+  sc.duration = 600.0;
+  Launch l("orphans", sc, {"--mode", "lockstep"});
+  // Wait (on DDS data) until every agent has published a state: all processes are up.
+  Participant p(l.dds());
+  std::vector<std::unique_ptr<Reader<AgentStateMsg>>> states;
+  WaitSet ws(p);
+  for (int i = 0; i < sc.size(); ++i) {
+    states.push_back(std::make_unique<Reader<AgentStateMsg>>(p, state_topic(i), kStateQos));
+    ws.attach(states.back()->condition());
+  }
+  std::vector<bool> heard(sc.size(), false);
+  const dds_time_t deadline = dds_time() + DDS_SECS(60);
+  auto all = [&] { return std::all_of(heard.begin(), heard.end(), [](bool b) { return b; }); };
+  while (!all() && dds_time() < deadline) {
+    ws.wait_until(deadline);
+    for (int i = 0; i < sc.size(); ++i) states[i]->take([&](const AgentStateMsg&, const dds_sample_info_t&) { heard[i] = true; });
+  }
+  ASSERT_TRUE(all()) << "not every agent came up";
+  // The launcher's children (world + 4 agents), each watched through a pidfd.
+  const pid_t launcher = l.process().pid();
+  std::ifstream f("/proc/" + std::to_string(launcher) + "/task/" + std::to_string(launcher) + "/children");
+  std::vector<int> fds;
+  for (pid_t c; f >> c;) {
+    const int fd = static_cast<int>(syscall(SYS_pidfd_open, c, 0));
+    if (fd >= 0) fds.push_back(fd);
+  }
+  ASSERT_EQ(fds.size(), 5u) << "expected the world and four agents as the launcher's children";
+  ::kill(launcher, SIGKILL);  // the launcher alone, as a crash would
+  ASSERT_TRUE(l.process().wait(10.0));
+  // Every child must go within 10 s (PR_SET_PDEATHSIG): wait on their pidfds, no polling loop.
+  const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(10);
+  size_t gone = 0;
+  std::vector<pollfd> pfds;
+  for (int fd : fds) pfds.push_back({fd, POLLIN, 0});
+  while (gone < pfds.size() && std::chrono::steady_clock::now() < until) {
+    const int left = static_cast<int>(std::chrono::duration_cast<std::chrono::milliseconds>(until - std::chrono::steady_clock::now()).count());
+    if (poll(pfds.data(), pfds.size(), std::max(left, 1)) <= 0) break;
+    gone = 0;
+    for (auto& q : pfds) {
+      if (q.revents & POLLIN) q.fd = -q.fd - 1;  // done: ignore from now on
+      if (q.fd < 0) ++gone;
+    }
+  }
+  for (auto& q : pfds) close(q.fd < 0 ? -q.fd - 1 : q.fd);
+  EXPECT_EQ(gone, fds.size()) << "children outlived their launcher";
 }
 
 }  // namespace
