@@ -718,16 +718,20 @@ void Controller::Impl::enter_relaxed() {
 
 bool Controller::Impl::solve_screened(bool relaxed, bool screen, int& iterations) {
   if (relaxed && !relaxed_active) enter_relaxed();
+  int last_nq = -1;
   for (int pass = 0; pass < kMaxScreenPasses; ++pass) {
     if (relaxed)
       for (int r = 0; r < m_sel; ++r) assign_slot(r, sel_group[r]);
     const int nq = relaxed ? n + n_slots : n;
+    // Later passes only append rows: the previous pass's active set is still valid (warm start).
+    const bool warm = nq == last_nq;
+    last_nq = nq;
     qp::Status st;
     if (relaxed)
       st = solver.solve(Hq.topLeftCorner(nq, nq), fq.head(nq), lbq.head(nq), ubq.head(nq),
-                        Aq.topLeftCorner(m_sel, nq), bq.head(m_sel), false);
+                        Aq.topLeftCorner(m_sel, nq), bq.head(m_sel), warm);
     else
-      st = solver.solve(H, f, lb, ub, Aq.topLeftCorner(m_sel, n), bq.head(m_sel), false);
+      st = solver.solve(H, f, lb, ub, Aq.topLeftCorner(m_sel, n), bq.head(m_sel), warm);
     iterations += solver.iterations();
     if (st != qp::Status::kOptimal) return false;
     xq.head(nq) = solver.x();
