@@ -97,7 +97,10 @@ struct Solver::Impl {
 
   // Outputs.
   Status status = Status::kInvalidInput;
-  VectorXd x_out, bound_mult;
+  int out_n = 0;                   // size of the solution held in x (and bmu)
+  VectorXd bmu;                    // (max_n) bound multipliers of the solution
+  mutable VectorXd x_out, bound_out;  // copies handed out by x() / bound_multipliers()
+  mutable bool x_out_current = false, bound_out_current = false;
   mutable VectorXd cons_mult;
   mutable bool cons_mult_current = false;
   double obj = 0.0;
@@ -114,7 +117,7 @@ struct Solver::Impl {
         u(VectorXd::Zero(nmax + 1)), x(VectorXd::Zero(nmax)), x0(VectorXd::Zero(nmax)),
         d(VectorXd::Zero(nmax)), z(VectorXd::Zero(nmax)), r(VectorXd::Zero(nmax)),
         tmp(VectorXd::Zero(nmax)), s(VectorXd::Zero(mmax)), rownorm(VectorXd::Zero(mmax)),
-        x_out(VectorXd::Zero(0)), bound_mult(VectorXd::Zero(0)) {
+        bmu(VectorXd::Zero(nmax)), x_out(VectorXd::Zero(0)), bound_out(VectorXd::Zero(0)) {
     active_out.reserve(static_cast<size_t>(nmax));
     warm.reserve(static_cast<size_t>(nmax));
   }
@@ -344,15 +347,14 @@ struct Solver::Impl {
       else x.head(n).setZero();
       if (status == Status::kOptimal) status = Status::kIterationLimit;
     }
-    if (x_out.size() != n) x_out.resize(n);
-    if (bound_mult.size() != n) bound_mult.resize(n);
-    x_out = x.head(n);
-    bound_mult.setZero();
+    out_n = n;
+    x_out_current = bound_out_current = false;
+    bmu.head(n).setZero();
     active_out.clear();
     for (int j = 0; j < q; ++j) {
       const int id = act[static_cast<size_t>(j)];
-      if (id >= m && id < m + n) bound_mult(id - m) -= u(j);
-      else if (id >= m + n) bound_mult(id - m - n) += u(j);
+      if (id >= m && id < m + n) bmu(id - m) -= u(j);
+      else if (id >= m + n) bmu(id - m - n) += u(j);
       active_out.push_back(decode(id));
     }
     warm.assign(active_out.begin(), active_out.end());
@@ -378,12 +380,10 @@ struct Solver::Impl {
     out_m = 0;
     active_out.clear();
     warm.clear();
-    if (nn >= 0 && x_out.size() != nn) {
-      x_out.resize(nn);
-      bound_mult.resize(nn);
-    }
-    x_out.setZero();
-    bound_mult.setZero();
+    out_n = std::max(nn, 0);
+    x.head(out_n).setZero();
+    bmu.head(out_n).setZero();
+    x_out_current = bound_out_current = false;
     cons_mult_current = false;
   }
 
@@ -605,8 +605,27 @@ void Solver::set_warm_start(std::span<const ActiveConstraint> active) {
   }
 }
 
-const Eigen::VectorXd& Solver::x() const { return impl_->x_out; }
-const Eigen::VectorXd& Solver::bound_multipliers() const { return impl_->bound_mult; }
+const Eigen::VectorXd& Solver::x() const {
+  Impl& im = *impl_;
+  if (!im.x_out_current) {
+    if (im.x_out.size() != im.out_n) im.x_out.resize(im.out_n);
+    im.x_out = im.x.head(im.out_n);
+    im.x_out_current = true;
+  }
+  return im.x_out;
+}
+const Eigen::VectorXd& Solver::bound_multipliers() const {
+  Impl& im = *impl_;
+  if (!im.bound_out_current) {
+    if (im.bound_out.size() != im.out_n) im.bound_out.resize(im.out_n);
+    im.bound_out = im.bmu.head(im.out_n);
+    im.bound_out_current = true;
+  }
+  return im.bound_out;
+}
+Eigen::Map<const Eigen::VectorXd> Solver::solution() const {
+  return Eigen::Map<const Eigen::VectorXd>(impl_->x.data(), impl_->out_n);
+}
 const Eigen::VectorXd& Solver::constraint_multipliers() const {
   Impl& im = *impl_;
   if (!im.cons_mult_current) {

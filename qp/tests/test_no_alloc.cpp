@@ -80,6 +80,15 @@ TEST(QpSolverNoAlloc, SolveDoesNotAllocate) {
       if (solver.solve_prepared(kp.p.f, kp.p.lb, kp.p.ub, kp.p.A, kp.p.b, true) != Status::kOptimal) ADD_FAILURE();
       active += solver.active_count();
     }
+    // Sizes that change from solve to solve (for example slack variables entering) allocate nothing.
+    for (int t = 0; t < 20; ++t) {
+      const Problem& p = problems[static_cast<size_t>(t)];
+      const int nn = 20 + t, mm = 30 + 3 * t;
+      if (solver.solve(p.H.topLeftCorner(nn, nn), p.f.head(nn), p.lb.head(nn), p.ub.head(nn),
+                       p.A.topLeftCorner(mm, nn), p.b.head(mm)) == Status::kInvalidInput)
+        ADD_FAILURE();
+      if (solver.solution().size() != nn || !solver.solution().allFinite()) ADD_FAILURE();
+    }
     if (solve(solver, infeasible) != Status::kInfeasible) ADD_FAILURE();
     if (solve(solver, invalid) != Status::kInvalidInput) ADD_FAILURE();
     allocations = c.count();

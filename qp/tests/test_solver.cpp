@@ -145,6 +145,7 @@ TEST(QpSolver, UnconstrainedEqualsLlt) {
     ASSERT_EQ(solve(solver, p), Status::kOptimal);
     EXPECT_EQ(solver.active_count(), 0);
     EXPECT_EQ(solver.iterations(), 0);
+    EXPECT_TRUE(solver.x() == solver.solution());
     EXPECT_LT((solver.x() - xu).norm(), 1e-10 * (1.0 + xu.norm()) * 1e4);
   }
 }

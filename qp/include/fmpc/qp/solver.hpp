@@ -14,10 +14,11 @@
 // as constraints whose normals are unit vectors: J'e_i is a row of J, so they cost O(n), not
 // O(n^2), per use.
 //
-// Setup (the constructor) is the only call that allocates; solve() reuses the workspace. The
-// output vectors x() and bound_multipliers() are resized when n differs from the previous solve
-// (the one allocation solve() may make; none in steady state with a fixed n).
-// constraint_multipliers() is filled lazily when called (it allocates only when m changed).
+// Setup (the constructor) is the only call that allocates; solve(), prepare() and
+// solve_prepared() never allocate, whatever the sizes. The accessors x(), bound_multipliers()
+// and constraint_multipliers() fill their vectors lazily when called, resizing them (an
+// allocation) only when n or m differs from the last time they were called; solution() is a
+// view into the workspace that never allocates.
 //
 // Fast path for a constant Hessian (the MPC case): prepare(H) or prepare_factor(L) once, then
 // solve_prepared(f, lb, ub, A, b) per step: no Cholesky, and when the unconstrained optimum is
@@ -98,6 +99,9 @@ class Solver {
   void set_warm_start(std::span<const ActiveConstraint> active);
 
   const Eigen::VectorXd& x() const;                 //!< primal solution (n)
+  //! The primal solution (n) as a view into the workspace: no copy, no allocation ever; valid
+  //! until the next call that solves or prepares.
+  Eigen::Map<const Eigen::VectorXd> solution() const;
   const Eigen::VectorXd& bound_multipliers() const; //!< (n): > 0 at upper bound, < 0 at lower bound
   const Eigen::VectorXd& constraint_multipliers() const;  //!< (m), >= 0
   //! Stationarity: H x + f + bound_multipliers() + A' constraint_multipliers() = 0.
