@@ -130,8 +130,18 @@ std::vector<std::string> render_run(const std::string& dir, const Scenario& sc, 
     // Six instants, tiled 3 x 2 like the paper's Fig. 7.
     const int w = renderer.width(), h = renderer.height();
     std::vector<unsigned char> tile(static_cast<std::size_t>(3 * w) * static_cast<std::size_t>(2 * h) * 3, 255);
+    // Spread over the manoeuvre: up to 1 s after the last record where anyone moves > 5 cm/s.
+    int last = 0;
+    for (int r = 1; r < records; ++r)
+      for (int i = 0; i < n; ++i) {
+        const double dt = tr.time[static_cast<std::size_t>(r)] - tr.time[static_cast<std::size_t>(r - 1)];
+        if (dt > 0 && (tr.x(r, i) - tr.x(r - 1, i)).norm() / dt > 0.05) last = r;
+      }
+    const int end = std::min(records - 1, last + static_cast<int>(std::lround(1.0 / (sc.dt * record_every))));
     for (int s = 0; s < 6; ++s) {
-      const int r = static_cast<int>(std::lround(s * (records - 1) / 5.0));
+      const int r = static_cast<int>(std::lround(s * std::max(end, 5) / 5.0)) > records - 1
+                        ? records - 1
+                        : static_cast<int>(std::lround(s * std::max(end, 5) / 5.0));
       const std::vector<unsigned char>& img = draw(r);
       const int ox = (s % 3) * w, oy = (s / 3) * h;
       for (int y = 0; y < h; ++y)
