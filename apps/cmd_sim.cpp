@@ -2,16 +2,25 @@
 #include "args.hpp"
 #include "commands.hpp"
 
+#include <fmpc/sim/experiment.hpp>
 #include <fmpc/sim/metrics.hpp>
 #include <fmpc/sim/paths.hpp>
+#include <fmpc/sim/qp_dump.hpp>
+#include <fmpc/sim/render.hpp>
 #include <fmpc/sim/scenario.hpp>
 #include <fmpc/sim/simulator.hpp>
+#include <fmpc/sim/swarm.hpp>
 
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
+#include <sstream>
+#include <thread>
 #include <filesystem>
+#include <memory>
 #include <stdexcept>
 #include <string>
 
@@ -76,7 +85,7 @@ std::string one_positional(const ArgParser& p, const char* what) {
 }  // namespace
 
 int cmd_run(const Args& args) {
-  const ArgParser p(args, {"--out", "--seed", "--threads", "--log-every"}, {"--plot"});
+  const ArgParser p(args, {"--out", "--seed", "--threads", "--log-every", "--dump-qp"}, {"--plot", "--render"});
   const std::string file = one_positional(p, "SCENARIO file");
   sim::Scenario sc = sim::load_scenario(file);  // throws ScenarioError (exit 2) before anything is written
   if (p.value("--seed")) {
@@ -91,11 +100,22 @@ int cmd_run(const Args& args) {
   if (opt.threads < 1 || opt.threads > 256) throw std::invalid_argument("option --threads: must be in [1, 256]");
   if (opt.record_every < 1) throw std::invalid_argument("option --log-every: must be at least 1");
   const std::string out = p.value("--out").value_or("out/" + stem(file));
+  std::unique_ptr<sim::QpDump> dump;  // created only once the input is known valid
+  if (const auto f = p.value("--dump-qp")) {
+    dump = std::make_unique<sim::QpDump>(*f);
+    opt.qp_sink = dump.get();
+  }
   sim::Simulator simulator(sc, opt);
   const sim::Trajectory& tr = simulator.run();
+  if (dump) dump->flush();
   const sim::Summary s = sim::summarize(sc, tr);
   sim::write_run(out, sc, tr, s);
+  simulator.plant().write_outputs(out);  // rigid bodies: vehicles.csv (attitude, rotor thrusts)
   print_summary(sc, s, out);
+  if (dump) std::printf("qps        %ld written to %s\n", dump->count(), p.value("--dump-qp")->c_str());
+  if (p.flag("--render")) {  // headless MuJoCo pictures: snapshots.png, video.mp4 (sim/src/render.cpp)
+    for (const auto& f : sim::render_run(out, sc, tr, simulator.plant())) std::printf("render     %s\n", f.c_str());
+  }
   if (p.flag("--plot")) {
     const int rc = run_plot_script(out);
     if (rc != 0) {
@@ -127,14 +147,96 @@ int cmd_plot(const Args& args) {
   return rc == 0 ? 0 : 1;
 }
 
-int cmd_experiment(const Args&) {
-  std::fputs("fmpc: 'experiment' is not implemented yet\n", stderr);
-  return 1;
+int cmd_experiment(const Args& args) {
+  const ArgParser p(args, {"--runs", "--jobs", "--out", "--formulation", "--agents"}, {});
+  const std::string name = one_positional(p, "experiment name (table1, horizon, reference)");
+  if (name != "table1" && name != "horizon" && name != "reference")
+    throw std::invalid_argument("unknown experiment '" + name + "' (table1, horizon, reference)");
+  sim::ExperimentOptions o;
+  o.runs = static_cast<int>(p.integer("--runs", 0));
+  if (p.value("--runs") && o.runs < 1) throw std::invalid_argument("option --runs: must be at least 1");
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  o.threads = static_cast<int>(p.integer("--jobs", static_cast<long>(cores)));
+  if (o.threads < 1 || o.threads > 1024) throw std::invalid_argument("option --jobs: must be in [1, 1024]");
+  o.out = p.value("--out").value_or("out/experiment_" + name);
+  o.scenarios = sim::source_path("scenarios");
+  if (const auto f = p.value("--formulation")) {
+    if (*f == "both") {
+    } else if (*f == "paper" || *f == "robust") {
+      o.formulations = {*f};
+    } else {
+      throw std::invalid_argument("option --formulation: '" + *f + "' is not one of paper | robust | both");
+    }
+  }
+  if (const auto a = p.value("--agents")) {
+    std::stringstream ss(*a);
+    std::string item;
+    while (std::getline(ss, item, ',')) {
+      if (item != "2" && item != "3" && item != "4" && item != "6" && item != "8")
+        throw std::invalid_argument("option --agents: '" + item + "' is not one of 2, 3, 4, 6, 8");
+      o.agents.push_back(std::stoi(item));
+    }
+  }
+  const bool tty = isatty(fileno(stderr));
+  const auto start = std::chrono::steady_clock::now();
+  int last_shown = -1;
+  o.progress = [&](int done, int total) {
+    if (!tty) return;
+    const int permille = static_cast<int>(1000LL * done / total);
+    if (permille == last_shown && done != total) return;
+    last_shown = permille;
+    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const int width = 40, filled = width * done / total;
+    std::fprintf(stderr, "\r[%s%s] %d/%d runs, %.0f s", std::string(static_cast<size_t>(filled), '#').c_str(),
+                 std::string(static_cast<size_t>(width - filled), '.').c_str(), done, total, el);
+    if (done == total) std::fputc('\n', stderr);
+    std::fflush(stderr);
+  };
+  const std::string table = name == "table1"    ? sim::experiment_table1(o)
+                            : name == "horizon" ? sim::experiment_horizon(o)
+                                                : sim::experiment_reference(o);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::fputs(table.c_str(), stdout);
+  std::printf("wall time %.1f s on %d threads; results in %s/%s.csv\n", wall, o.threads, o.out.c_str(), name.c_str());
+  return 0;
 }
 
-int cmd_bench_swarm(const Args&) {
-  std::fputs("fmpc: 'bench swarm' is not implemented yet\n", stderr);
-  return 1;
+int cmd_bench_swarm(const Args& args) {
+  const ArgParser p(args, {"--agents", "--steps", "--warmup", "--threads", "--seed", "--json"}, {});
+  if (!p.positionals().empty()) throw std::invalid_argument("unexpected argument '" + p.positionals()[0] + "'");
+  std::vector<int> sizes;
+  std::stringstream ss(p.value("--agents").value_or("10,100,1000"));
+  for (std::string item; std::getline(ss, item, ',');) {
+    size_t used = 0;
+    int n = 0;
+    try {
+      n = std::stoi(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size() || n < 2 || n > 100000) throw std::invalid_argument("option --agents: '" + item + "' is not a swarm size in [2, 100000]");
+    sizes.push_back(n);
+  }
+  const int steps = static_cast<int>(p.integer("--steps", 100));
+  const int warmup = static_cast<int>(p.integer("--warmup", 10));
+  const int threads = static_cast<int>(p.integer("--threads", static_cast<long>(std::max(1u, std::thread::hardware_concurrency()))));
+  if (steps < 1 || warmup < 0 || threads < 1) throw std::invalid_argument("--steps >= 1, --warmup >= 0, --threads >= 1");
+  std::vector<sim::SwarmBenchResult> results;
+  std::printf("swarm bench: generated swarms (2 m spacing, 4-nearest graph, 0.1 columns per quadcopter, sensing 3 m),\n"
+              "%d steps after %d warm-up steps, %d threads, T = 0.1 s\n", steps, warmup, threads);
+  std::printf("  agents  step median [ms]  p99 [ms]  real-time x  per agent [us]  solve median [us]  RSS [MiB]  relaxed  fallback\n");
+  for (int n : sizes) {
+    sim::SwarmSpec spec;
+    spec.agents = n;
+    spec.seed = static_cast<std::uint64_t>(p.integer("--seed", 1));
+    const auto r = sim::bench_swarm(spec, steps, warmup, threads);
+    std::printf("  %6d  %16.3f  %8.3f  %11.1f  %14.2f  %17.2f  %9.1f  %7d  %8d\n", r.agents, r.step_ms_median, r.step_ms_p99,
+                r.realtime_factor, r.agent_us, r.solve_us_median, r.rss_mb, r.relaxed, r.fallback);
+    std::fflush(stdout);
+    results.push_back(r);
+  }
+  if (const auto file = p.value("--json")) sim::write_file_atomic(*file, sim::swarm_bench_json(results));
+  return 0;
 }
 
 }  // namespace fmpc::app

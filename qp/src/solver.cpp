@@ -7,6 +7,7 @@
 // and the multipliers u of the active ones satisfy H x + f = N u, u >= 0.
 #include <fmpc/qp/solver.hpp>
 
+#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -72,7 +73,8 @@ struct Solver::Impl {
   // The prepared Hessian: H = L L' (n x n), J0 = L^-T (upper triangular). n = 0: none.
   int n = 0;
   MatrixXd L;   // (max_n x max_n)
-  MatrixXd J0;  // (max_n x max_n)
+  MatrixXd J0;  // (max_n x max_n), valid if j0_ready
+  bool j0_ready = false;
 
   // Working factorisation: J = L^-T Q (n x n), R (q x q upper triangular), q active constraints.
   MatrixXd J, R;  // (max_n x max_n)
@@ -95,7 +97,10 @@ struct Solver::Impl {
 
   // Outputs.
   Status status = Status::kInvalidInput;
-  VectorXd x_out, bound_mult;
+  int out_n = 0;                   // size of the solution held in x (and bmu)
+  VectorXd bmu;                    // (max_n) bound multipliers of the solution
+  mutable VectorXd x_out, bound_out;  // copies handed out by x() / bound_multipliers()
+  mutable bool x_out_current = false, bound_out_current = false;
   mutable VectorXd cons_mult;
   mutable bool cons_mult_current = false;
   double obj = 0.0;
@@ -112,7 +117,7 @@ struct Solver::Impl {
         u(VectorXd::Zero(nmax + 1)), x(VectorXd::Zero(nmax)), x0(VectorXd::Zero(nmax)),
         d(VectorXd::Zero(nmax)), z(VectorXd::Zero(nmax)), r(VectorXd::Zero(nmax)),
         tmp(VectorXd::Zero(nmax)), s(VectorXd::Zero(mmax)), rownorm(VectorXd::Zero(mmax)),
-        x_out(VectorXd::Zero(0)), bound_mult(VectorXd::Zero(0)) {
+        bmu(VectorXd::Zero(nmax)), x_out(VectorXd::Zero(0)), bound_out(VectorXd::Zero(0)) {
     active_out.reserve(static_cast<size_t>(nmax));
     warm.reserve(static_cast<size_t>(nmax));
   }
@@ -161,6 +166,7 @@ struct Solver::Impl {
   }
 
   void ensure_j() {
+    if (!j0_ready) invert_factor();
     if (!j_current) {
       J.topLeftCorner(n, n) = J0.topLeftCorner(n, n);
       j_current = true;
@@ -168,20 +174,26 @@ struct Solver::Impl {
   }
 
   // ---- factorisation updates ----
-  //! Adds constraint id with multiplier uval, d = J' n_id already computed. Rotates d(q..n-1)
-  //! into d(q) (Givens, bottom up) and J's columns alike; R gains the column d(0..q).
-  //! Returns false (and changes nothing in the active set) if n_id depends on the active normals.
+  //! Adds constraint id with multiplier uval, d = J' n_id already computed. One Householder
+  //! reflection P of J2 (J's columns q..n-1) maps d(q..n-1) onto beta e_1, so that the new
+  //! normal lies in span(J's first q+1 columns); R gains the column d(0..q). (The GI paper uses a
+  //! sequence of Givens rotations for the same purpose; the reflection is as stable and runs as
+  //! two matrix-vector kernels.) Uses z and tmp as scratch. Returns false (and changes nothing)
+  //! if n_id depends on the active normals.
   bool add(int id, double uval) {
+    const int len = n - q;
     const double dnorm = d.head(n).norm();
-    for (int j = n - 1; j > q; --j) {
-      if (d(j) == 0.0) continue;
-      double c, sn;
-      givens(d(j - 1), d(j), c, sn);
-      d(j - 1) = c * d(j - 1) + sn * d(j);
-      d(j) = 0.0;
-      rotate(J.col(j - 1).data(), J.col(j).data(), n, c, sn);
+    const double sigma = d.segment(q, len).norm();
+    if (!(sigma > kDependent * dnorm)) return false;
+    if (len > 1) {
+      const double beta = d(q) >= 0.0 ? -sigma : sigma;
+      tmp.head(len) = d.segment(q, len);
+      tmp(0) -= beta;  // v = d2 - beta e_1, P = I - 2 v v' / v'v, P d2 = beta e_1
+      const double vtv = tmp.head(len).squaredNorm();
+      z.head(n).noalias() = J.block(0, q, n, len) * tmp.head(len);
+      J.block(0, q, n, len).noalias() -= (2.0 / vtv) * z.head(n) * tmp.head(len).transpose();
+      d(q) = beta;
     }
-    if (!(std::abs(d(q)) > kDependent * dnorm)) return false;
     R.col(q).head(q + 1) = d.head(q + 1);
     act[static_cast<size_t>(q)] = id;
     u(q) = uval;
@@ -335,15 +347,14 @@ struct Solver::Impl {
       else x.head(n).setZero();
       if (status == Status::kOptimal) status = Status::kIterationLimit;
     }
-    if (x_out.size() != n) x_out.resize(n);
-    if (bound_mult.size() != n) bound_mult.resize(n);
-    x_out = x.head(n);
-    bound_mult.setZero();
+    out_n = n;
+    x_out_current = bound_out_current = false;
+    bmu.head(n).setZero();
     active_out.clear();
     for (int j = 0; j < q; ++j) {
       const int id = act[static_cast<size_t>(j)];
-      if (id >= m && id < m + n) bound_mult(id - m) -= u(j);
-      else if (id >= m + n) bound_mult(id - m - n) += u(j);
+      if (id >= m && id < m + n) bmu(id - m) -= u(j);
+      else if (id >= m + n) bmu(id - m - n) += u(j);
       active_out.push_back(decode(id));
     }
     warm.assign(active_out.begin(), active_out.end());
@@ -369,12 +380,10 @@ struct Solver::Impl {
     out_m = 0;
     active_out.clear();
     warm.clear();
-    if (nn >= 0 && x_out.size() != nn) {
-      x_out.resize(nn);
-      bound_mult.resize(nn);
-    }
-    x_out.setZero();
-    bound_mult.setZero();
+    out_n = std::max(nn, 0);
+    x.head(out_n).setZero();
+    bmu.head(out_n).setZero();
+    x_out_current = bound_out_current = false;
     cons_mult_current = false;
   }
 
@@ -387,23 +396,17 @@ struct Solver::Impl {
     for (int j = 0; j < nn; ++j)
       for (int i = j + 1; i < nn; ++i)
         if (std::abs(H(i, j) - H(j, i)) > kSymmetry * hmax) return Status::kInvalidInput;
-    // Cholesky H = L L', column by column (lower triangle of H).
-    for (int j = 0; j < nn; ++j) {
-      tmp.head(j) = L.row(j).head(j).transpose();
-      const double hjj = H(j, j);
-      const double piv = hjj - tmp.head(j).squaredNorm();
-      if (!(hjj > 0.0) || !(piv > kPivot * hjj)) return Status::kNonConvex;
-      const double ljj = std::sqrt(piv);
-      L(j, j) = ljj;
-      const int rest = nn - j - 1;
-      if (rest > 0) {
-        L.col(j).segment(j + 1, rest) = H.col(j).segment(j + 1, rest);
-        if (j > 0) L.col(j).segment(j + 1, rest).noalias() -= L.block(j + 1, 0, rest, j) * tmp.head(j);
-        L.col(j).segment(j + 1, rest) /= ljj;
-      }
-    }
+    // Cholesky H = L L' in place (Eigen's LLT on the workspace block: no allocation).
+    auto Lb = L.topLeftCorner(nn, nn);
+    Lb.triangularView<Eigen::Lower>() = H.triangularView<Eigen::Lower>();
+    Eigen::LLT<Eigen::Ref<MatrixXd>> llt(Lb);
+    if (llt.info() != Eigen::Success) return Status::kNonConvex;
+    // Pivot L_jj^2 tiny relative to H_jj: numerically singular.
+    for (int j = 0; j < nn; ++j)
+      if (!(H(j, j) > 0.0) || !(L(j, j) * L(j, j) > kPivot * H(j, j))) return Status::kNonConvex;
     for (int j = 0; j < nn; ++j) L.col(j).head(j).setZero();
-    invert_factor(nn);
+    n = nn;
+    j0_ready = false;
     return Status::kOptimal;
   }
 
@@ -422,21 +425,18 @@ struct Solver::Impl {
       const double hjj = L.row(j).head(j + 1).squaredNorm();
       if (!(L(j, j) * L(j, j) > kPivot * hjj) || !(hjj > 0.0)) return Status::kNonConvex;
     }
-    invert_factor(nn);
+    n = nn;
+    j0_ready = false;
     return Status::kOptimal;
   }
 
-  //! J0 = L^-T (upper triangular): solves L' J0 = I column by column.
-  void invert_factor(int nn) {
-    for (int c = 0; c < nn; ++c) {
-      J0.col(c).tail(max_n - c - 1).setZero();
-      J0(c, c) = 1.0 / L(c, c);
-      for (int i = c - 1; i >= 0; --i) {
-        const double sum = L.col(i).segment(i + 1, c - i).dot(J0.col(c).segment(i + 1, c - i));
-        J0(i, c) = -sum / L(i, i);
-      }
-    }
-    n = nn;
+  //! J0 = L^-T (upper triangular): solves L' J0 = I. Done lazily, when the first constraint of
+  //! a solve is added: a solve whose unconstrained optimum is feasible needs only L.
+  void invert_factor() {
+    auto Jb = J0.topLeftCorner(n, n);
+    Jb.setIdentity();
+    L.topLeftCorner(n, n).triangularView<Eigen::Lower>().transpose().solveInPlace(Jb);
+    j0_ready = true;
   }
 
   Status solve(const VecRef& f, const VecRef& lb, const VecRef& ub, const MatRef& A, const VecRef& b,
@@ -475,9 +475,15 @@ struct Solver::Impl {
     j_current = false;
     rownorm.head(m).setConstant(-1.0);
 
-    // Unconstrained optimum x0 = -H^-1 f = -J0 J0' f.
-    tmp.head(n).noalias() = J0.topLeftCorner(n, n).transpose() * f;
-    x0.head(n).noalias() = -(J0.topLeftCorner(n, n) * tmp.head(n));
+    // Unconstrained optimum x0 = -H^-1 f = -J0 J0' f (= -L^-T L^-1 f).
+    if (j0_ready) {
+      tmp.head(n).noalias() = J0.topLeftCorner(n, n).transpose() * f;
+      x0.head(n).noalias() = -(J0.topLeftCorner(n, n) * tmp.head(n));
+    } else {
+      x0.head(n) = -f;
+      L.topLeftCorner(n, n).triangularView<Eigen::Lower>().solveInPlace(x0.head(n));
+      L.topLeftCorner(n, n).triangularView<Eigen::Lower>().transpose().solveInPlace(x0.head(n));
+    }
     x.head(n) = x0.head(n);
     bool s_current = false;
     if (m > 0) {
@@ -577,11 +583,13 @@ Status Solver::solve(const MatRef& H, const VecRef& f, const VecRef& lb, const V
 Status Solver::prepare(const MatRef& H) {
   const Status st = impl_->prepare_h(H);
   if (st != Status::kOptimal) impl_->fail(st, -1);
+  else impl_->invert_factor();  // a prepared Hessian serves many solves: form J0 now
   return st;
 }
 Status Solver::prepare_factor(const MatRef& L) {
   const Status st = impl_->prepare_l(L);
   if (st != Status::kOptimal) impl_->fail(st, -1);
+  else impl_->invert_factor();
   return st;
 }
 Status Solver::solve_prepared(const VecRef& f, const VecRef& lb, const VecRef& ub, const MatRef& A, const VecRef& b,
@@ -597,8 +605,27 @@ void Solver::set_warm_start(std::span<const ActiveConstraint> active) {
   }
 }
 
-const Eigen::VectorXd& Solver::x() const { return impl_->x_out; }
-const Eigen::VectorXd& Solver::bound_multipliers() const { return impl_->bound_mult; }
+const Eigen::VectorXd& Solver::x() const {
+  Impl& im = *impl_;
+  if (!im.x_out_current) {
+    if (im.x_out.size() != im.out_n) im.x_out.resize(im.out_n);
+    im.x_out = im.x.head(im.out_n);
+    im.x_out_current = true;
+  }
+  return im.x_out;
+}
+const Eigen::VectorXd& Solver::bound_multipliers() const {
+  Impl& im = *impl_;
+  if (!im.bound_out_current) {
+    if (im.bound_out.size() != im.out_n) im.bound_out.resize(im.out_n);
+    im.bound_out = im.bmu.head(im.out_n);
+    im.bound_out_current = true;
+  }
+  return im.bound_out;
+}
+Eigen::Map<const Eigen::VectorXd> Solver::solution() const {
+  return Eigen::Map<const Eigen::VectorXd>(impl_->x.data(), impl_->out_n);
+}
 const Eigen::VectorXd& Solver::constraint_multipliers() const {
   Impl& im = *impl_;
   if (!im.cons_mult_current) {
