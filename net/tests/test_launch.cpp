@@ -283,7 +283,9 @@ TEST(Launch, KilledAgentIsAvoidedAtItsLastPositionAndRejoinsWhenRestarted) {
 TEST(Launch, MalformedMessagesAreDroppedCountedAndChangeNothing) {
   sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/gazebo_column.yaml"));
   sc.noise.position_stddev = 0.0;
-  sc.duration = 40.0;  // long enough (about 4 s of wall clock) to outlast the injection
+  // Lockstep runs as fast as the processes answer (40 simulated seconds took 0.4 s of wall clock on
+  // an idle machine, 4 s on a loaded one): make the run far longer than the injection needs.
+  sc.duration = 400.0;
   Launch l("malformed", sc, {"--mode", "lockstep"});
   // The test publisher: agent 1's state topic, in the run's domain and partition.
   Participant p(l.dds());
