@@ -40,11 +40,39 @@ constexpr int kMaxScreenPasses = 12;
 constexpr int kMaxSlacks = 16;        //!< relaxed QP: slack variables (groups beyond share them)
 constexpr int kMaxSolverRows = 400;   //!< rows handed to the solver on the fast path
 constexpr double kScreenFaces = 0.1;  //!< [m] connectivity faces handed over within this of activity
+//! A row is certified infeasible on its own when its least value over the velocity box exceeds
+//! its right-hand side by this (relative to 1 + |b| + the row's range over the box): far beyond
+//! the solver's acceptance tolerance (1e-9 relative), so the plain QP is infeasible for it too.
+constexpr double kCertifyMargin = 1e-6;
+constexpr int kWarmHistory = 2;  //!< active sets remembered from the last steps (warm start)
+constexpr int kWarmShift = 0;    //!< remembered rows move this many horizon steps per step of age
+
+//! One member of a remembered active set, in terms that survive from one step to the next.
+struct MemoryEntry {
+  enum class Type : std::int8_t { kRow, kLower, kUpper, kSlackLower } type = Type::kRow;
+  int kind = 0;    //!< kRow: 0 step row, 1 explicit row, 2 connectivity face
+  int index = 0;   //!< kRow: index in its array; bounds: variable; kSlackLower: group
+  int group = 0;   //!< kRow: its slack group
+  int t = 0;       //!< kRow, kinds 0 and 2: its predicted step
+  int sub = 0;     //!< kind 0: StepRow::sub; kind 2: face normal
+  int stride = 1;  //!< kind 0: rows of its group per step
+};
+
+//! The final active set of one earlier step and the unconstrained optimum of its QP (to pick
+//! the earlier step whose problem is nearest to the current one).
+struct ActiveMemory {
+  bool valid = false;
+  bool relaxed = false;
+  int age = 0;  //!< steps since it was recorded (1: the previous step)
+  std::vector<MemoryEntry> entries;
+  Eigen::VectorXd unconstrained;
+};
 
 //! a' x(k+t+1|k) <= b: one hard row on one predicted position (robust rows, workspace).
 struct StepRow {
   int t = 0;
   int group = 0;  //!< slack group in the relaxed QP
+  int sub = 0;    //!< position among the rows of the same group and step (warm start)
   Eigen::Vector3d a = Eigen::Vector3d::Zero();
   double b = 0.0;
 };
@@ -192,10 +220,18 @@ struct Controller::Impl {
   Eigen::VectorXd bq;
   std::vector<int> sel_kind, sel_index, sel_group;  //!< kind 0 step row, 1 explicit, 2 conn (block*kNormals+k)
   int m_sel = 0, max_m = 0;
-  std::vector<char> step_in, exp_in, conn_in;
+  std::vector<int> step_in, exp_in, conn_in;  //!< 1 + position in the selection, 0 if not selected
   std::vector<int> slot_of_group;
   int n_groups = 0, n_slots = 0;
   qp::Solver solver;
+  // Solver fast path (issue 4): our Cholesky factor handed to the solver once per step and QP.
+  Eigen::MatrixXd Lq;  //!< (n_max x n_max) factor of H (plain) or of blockdiag(H, slack penalties)
+  int prepared_nq = 0;  //!< size of the QP whose factor the solver holds this step, 0 none
+  std::vector<int> group_of_slot;
+  // Warm start from earlier steps' active sets.
+  std::array<ActiveMemory, kWarmHistory> memory;
+  std::vector<qp::ActiveConstraint> warm_guess;
+  bool guess_pending = false;  //!< the next solve of this step tries a remembered set first
 
   std::vector<int> obs_idx;       //!< obstacles considered this step, nearest first
   std::vector<double> obs_dist;
@@ -219,8 +255,12 @@ struct Controller::Impl {
   void gather(const StepInput& in);
   void add_row(int t, int group, const Eigen::Vector3d& a, double b) {
     if (n_rows >= static_cast<int>(rows.size())) return;
-    rows[n_rows++] = StepRow{t, group, a, b};
+    int sub = 0;
+    if (n_rows > 0 && rows[n_rows - 1].group == group && rows[n_rows - 1].t == t) sub = rows[n_rows - 1].sub + 1;
+    rows[n_rows++] = StepRow{t, group, sub, a, b};
   }
+  void add_averaged_rows(terms::Limit kind, int group, const Eigen::Vector3d& mask3, double limit, double gain,
+                         double range, double eps, bool soft, bool hard, double hard_limit);
   void build_rows_and_soft(const StepInput& in, const Eigen::Vector3d& x0);
   double row_value(int kind, int index, const Eigen::Ref<const Eigen::VectorXd>& Uv) const;
   int select(int kind, int index, int group);  //!< 1 if the row is new to the set
@@ -237,6 +277,13 @@ struct Controller::Impl {
   void enter_relaxed();
   void finish(const Eigen::Vector3d& x0, double time);
   bool relaxed_active = false;
+  // Issue 4 fast path for conflicting constraints.
+  bool certify_infeasible() const;
+  void assign_all_slots();
+  bool prepare_solver(int nq);
+  void remember_active(bool relaxed);
+  void propose_guess(bool relaxed);
+  int map_entry(const MemoryEntry& e, int shift, bool relaxed);
 };
 
 Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& formation)
@@ -287,6 +334,13 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   obs_dist.assign(std::max(1, s.max_obstacles), 0.0);
   plan_out.assign(hu, Eigen::Vector3d::Zero());
   predicted_out.assign(hp, Eigen::Vector3d::Zero());
+  Lq = Eigen::MatrixXd::Zero(n_max, n_max);
+  group_of_slot.assign(kMaxSlacks, -1);
+  for (auto& mem : memory) {
+    mem.entries.reserve(n_max);
+    mem.unconstrained = Eigen::VectorXd::Zero(n);
+  }
+  warm_guess.reserve(n_max);
 }
 
 // Neighbour predictions: Eq. 13 (first_input), shifted shared plans (plan), static (Sec. 4.1.1).
@@ -379,14 +433,6 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
   M.setZero();
   bool any_per_step_soft = false;
 
-  auto add_explicit = [&](int group, double sign, double rhs) {
-    // sign * grad' U <= rhs, grad in `grad`.
-    if (n_exp >= Aexp.rows()) return;
-    Aexp.row(n_exp) = sign * grad.transpose();
-    bexp(n_exp) = rhs;
-    exp_group[n_exp] = group;
-    ++n_exp;
-  };
   auto own_plan_for = [&](const Other& o) -> const Eigen::Matrix3Xd& {
     // Pair the neighbour's plan with our plan of the same stamp (second pass), else the committed.
     if (current.valid && std::abs(current.stamp - o.plan_stamp) < 1e-9 && current.stamp >= in.time - 1e-9)
@@ -403,14 +449,8 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
     away.normalize();
     if (col.form == DistanceForm::kAveraged) {
       for (int t = 0; t < hp; ++t) e0.col(t) = masked(x0 - o.Y.col(t));  // P_X x_i(k) - Y_j (Eq. 23)
-      if (col_soft)
-        terms::add_averaged_soft(hz, terms::Limit::kCollision, e0, mask_col, D, col.gain, col.soft_range, eps_col, H, f, grad);
-      if (col_hard) {
-        // Eq. 25: delta_bar^2 >= (D + margin)^2, i.e. -grad'U <= ||e0||^2/Hp - (D + margin)^2.
-        const double v = terms::linearised_average_distance(hz, e0, grad);
-        const double r = D + col.margin;
-        add_explicit(i, -1.0, v - r * r);
-      }
+      add_averaged_rows(terms::Limit::kCollision, i, mask_col, D, col.gain, col.soft_range, eps_col, col_soft,
+                        col_hard, D + col.margin);
     } else {
       const Eigen::Matrix3Xd& own = own_plan_for(o);
       if (col_soft) {
@@ -473,13 +513,8 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
     away.normalize();
     if (col.form == DistanceForm::kAveraged) {
       for (int t = 0; t < hp; ++t) e0.col(t) = masked(x0 - c0);
-      if (col_soft)
-        terms::add_averaged_soft(hz, terms::Limit::kCollision, e0, mask_col, D, col.gain, col.soft_range, eps_col, H, f, grad);
-      if (col_hard) {
-        const double v = terms::linearised_average_distance(hz, e0, grad);
-        const double r = D + col.margin;
-        add_explicit(group, -1.0, v - r * r);
-      }
+      add_averaged_rows(terms::Limit::kCollision, group, mask_col, D, col.gain, col.soft_range, eps_col, col_soft,
+                        col_hard, D + col.margin);
     } else {
       for (int t = 0; t < hp; ++t) scratch3.col(t) = nearest_point(ob, Xlin.col(t), planar);
       if (col_soft) {
@@ -511,13 +546,8 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
     (void)own_plan_for;
     if (con.form == DistanceForm::kAveraged) {
       for (int t = 0; t < hp; ++t) e0.col(t) = x0 - o.Y.col(t);
-      if (con_soft)
-        terms::add_averaged_soft(hz, terms::Limit::kConnectivity, e0, full, E, con.gain, con.soft_range, eps_con, H, f, grad);
-      if (con_hard) {
-        // Eq. 29: delta_bar^2 <= E^2.
-        const double v = terms::linearised_average_distance(hz, e0, grad);
-        add_explicit(group, 1.0, E * E - v);
-      }
+      add_averaged_rows(terms::Limit::kConnectivity, group, full, E, con.gain, con.soft_range, eps_con, con_soft,
+                        con_hard, E);
     } else {
       if (con_soft) {
         if (o.has_plan) {
@@ -556,6 +586,24 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
     hz.add_kron_blocks(M, 1.0, H, suffix);
     hz.transpose_apply(q, f, 1.0, true);
   }
+}
+
+// The horizon-averaged terms of one pair (quadcopter or obstacle), e0 = P_X x_i(k) - Y (Eq. 23)
+// already in `e0`: the soft term (Eq. 26-28 collision, Eq. 30-32 connectivity, convexified) and
+// the hard row on the linearised squared average distance (Eq. 24), stored as an explicit row:
+// Eq. 25 (collision): delta_bar^2 >= r^2, i.e. -grad'U <= ||e0||^2/Hp - r^2, r = D + margin;
+// Eq. 29 (connectivity): delta_bar^2 <= E^2, i.e. grad'U <= E^2 - ||e0||^2/Hp.
+void Controller::Impl::add_averaged_rows(terms::Limit kind, int group, const Eigen::Vector3d& mask3, double limit,
+                                         double gain, double range, double eps, bool soft, bool hard,
+                                         double hard_limit) {
+  if (soft) terms::add_averaged_soft(hz, kind, e0, mask3, limit, gain, range, eps, H, f, grad);
+  if (!hard || n_exp >= Aexp.rows()) return;
+  const double v = terms::linearised_average_distance(hz, e0, grad);
+  const bool collision = kind == terms::Limit::kCollision;
+  Aexp.row(n_exp) = (collision ? -1.0 : 1.0) * grad.transpose();
+  bexp(n_exp) = collision ? v - hard_limit * hard_limit : hard_limit * hard_limit - v;
+  exp_group[n_exp] = group;
+  ++n_exp;
 }
 
 double Controller::Impl::row_value(int kind, int index, const Eigen::Ref<const Eigen::VectorXd>& Uv) const {
@@ -602,22 +650,193 @@ void Controller::Impl::write_row(int r, int kind, int index, const Eigen::Vector
 void Controller::Impl::assign_slot(int r, int group) {
   if (slot_of_group[group] < 0) {
     if (n_slots < kMaxSlacks) {
+      group_of_slot[n_slots] = group;
       slot_of_group[group] = n_slots++;
     } else {
       slot_of_group[group] = group % kMaxSlacks;  // shared slack: a coarser, still valid relaxation
     }
   }
-  Aq(r, n + slot_of_group[group]) = -1.0;
+  if (r >= 0) Aq(r, n + slot_of_group[group]) = -1.0;
+}
+
+// Slacks for every group that has a candidate row, in the order select_all() would hand the rows
+// over: the relaxed QP then has the same variables on every path and in every screening pass
+// (its size stays fixed, so one factorisation and the warm start serve the whole step). A group
+// none of whose rows is handed over keeps its slack at 0: it does not change the optimum.
+void Controller::Impl::assign_all_slots() {
+  for (int i = 0; i < n_rows; ++i) assign_slot(-1, rows[i].group);
+  for (int i = 0; i < n_exp; ++i) assign_slot(-1, exp_group[i]);
+  for (int bi = 0; bi < n_conn; ++bi) assign_slot(-1, conn[bi].group);
+}
+
+// Issue 4: proves the plain QP infeasible when one row alone cannot hold anywhere in the
+// velocity box (min over lb <= U <= ub of a'U > b), so that the step goes to the relaxed QP
+// without first running the plain one to its failure. Cheap: the box is the same for every
+// input (velocity_min / velocity_max), so a step row a'x(t+1) <= b has min a'x0 + T (t+1) c with
+// c = sum_d min(a_d vmin_d, a_d vmax_d). Connectivity faces are not checked (never alone
+// infeasible in practice; a missed certificate only costs time).
+bool Controller::Impl::certify_infeasible() const {
+  const Eigen::Vector3d& vmin = s.velocity_min;
+  const Eigen::Vector3d& vmax = s.velocity_max;
+  for (int i = 0; i < n_rows; ++i) {
+    const StepRow& r = rows[i];
+    double lo = 0.0, hi = 0.0;
+    for (int d = 0; d < 3; ++d) {
+      lo += std::min(r.a(d) * vmin(d), r.a(d) * vmax(d));
+      hi += std::max(r.a(d) * vmin(d), r.a(d) * vmax(d));
+    }
+    const double steps = T * (r.t + 1);  // sum_s Lhat(t, s) = t + 1
+    const double at_x0 = r.a.dot(x0_cache);
+    const double least = at_x0 + steps * lo - r.b;
+    if (least > kCertifyMargin * (1.0 + std::abs(r.b) + std::abs(at_x0) + steps * (hi - lo))) return true;
+  }
+  for (int i = 0; i < n_exp; ++i) {
+    double lo = 0.0, hi = 0.0;
+    for (int j = 0; j < n; ++j) {
+      const double a = Aexp(i, j);
+      lo += std::min(a * lb(j), a * ub(j));
+      hi += std::max(a * lb(j), a * ub(j));
+    }
+    if (lo - bexp(i) > kCertifyMargin * (1.0 + std::abs(bexp(i)) + (hi - lo))) return true;
+  }
+  return false;
+}
+
+// Hands our Cholesky factor of H (computed for the unconstrained optimum) to the solver, for the
+// plain QP (nq = n) or the relaxed one (blockdiag(H, kSlackQuadratic I), factor
+// blockdiag(L, sqrt(kSlackQuadratic) I)): no second factorisation, and one per step, not one per
+// screening pass.
+bool Controller::Impl::prepare_solver(int nq) {
+  auto L = Lq.topLeftCorner(nq, nq);
+  L.setZero();
+  L.topLeftCorner(n, n).triangularView<Eigen::Lower>() = llt.matrixLLT();
+  for (int g = n; g < nq; ++g) L(g, g) = std::sqrt(kSlackQuadratic);
+  prepared_nq = solver.prepare_factor(L) == qp::Status::kOptimal ? nq : 0;
+  return prepared_nq == nq;
+}
+
+// Records the active set of the solution used this step, in terms of rows and variables that
+// can be found again in a later step (issue 4: warm start from the previous active set).
+void Controller::Impl::remember_active(bool relaxed) {
+  ActiveMemory* slot = &memory[0];
+  for (auto& mem : memory)
+    if (!mem.valid || mem.age > slot->age) slot = &mem;
+  slot->valid = true;
+  slot->relaxed = relaxed;
+  slot->age = 0;
+  slot->unconstrained = Uunc;
+  slot->entries.clear();
+  for (const qp::ActiveConstraint& c : solver.active_set()) {
+    if (slot->entries.size() == slot->entries.capacity()) break;
+    MemoryEntry e;
+    if (c.kind == qp::ActiveConstraint::Kind::kRow) {
+      if (c.index >= m_sel) continue;
+      e.type = MemoryEntry::Type::kRow;
+      e.kind = sel_kind[c.index];
+      e.index = sel_index[c.index];
+      e.group = sel_group[c.index];
+      if (e.kind == 0) {
+        const StepRow& r = rows[e.index];
+        e.t = r.t;
+        e.sub = r.sub;
+        e.stride = 1;
+        for (int k = e.index + 1; k < n_rows && rows[k].group == r.group && rows[k].t == r.t; ++k) ++e.stride;
+        e.stride += r.sub;
+      } else if (e.kind == 2) {
+        e.t = conn[e.index / kNormals].t;
+        e.sub = e.index % kNormals;
+      }
+    } else if (c.index < n) {
+      e.type = c.kind == qp::ActiveConstraint::Kind::kLower ? MemoryEntry::Type::kLower : MemoryEntry::Type::kUpper;
+      e.index = c.index;
+    } else {
+      if (c.kind != qp::ActiveConstraint::Kind::kLower || c.index - n >= n_slots) continue;
+      e.type = MemoryEntry::Type::kSlackLower;
+      e.index = group_of_slot[c.index - n];
+      if (e.index < 0) continue;
+    }
+    slot->entries.push_back(e);
+  }
+}
+
+// The row of this step that corresponds to a remembered one `shift` steps later in the horizon
+// (its step t - shift), selected for the solver; returns its position in the selection or -1.
+int Controller::Impl::map_entry(const MemoryEntry& e, int shift, bool relaxed) {
+  int index = -1;
+  switch (e.kind) {
+    case 0: {
+      const int t = e.t - shift;
+      const int i = e.index - shift * e.stride;
+      if (t >= 0 && i >= 0 && i < n_rows && rows[i].group == e.group && rows[i].t == t && rows[i].sub == e.sub) index = i;
+      break;
+    }
+    case 1:
+      if (e.index < n_exp && exp_group[e.index] == e.group) index = e.index;
+      break;
+    default: {
+      const int b = e.index / kNormals - shift;
+      if (b >= 0 && b < n_conn && conn[b].group == e.group && conn[b].t == e.t - shift) index = b * kNormals + e.sub;
+      break;
+    }
+  }
+  if (index < 0) return -1;
+  select(e.kind, index, e.group);
+  const int pos = (e.kind == 0 ? step_in[index] : e.kind == 1 ? exp_in[index] : conn_in[index]) - 1;
+  if (pos >= 0 && relaxed) assign_slot(pos, e.group);
+  return pos;
+}
+
+// Warm start (issue 4): the remembered active set of the earlier step whose unconstrained optimum
+// is nearest to this one, shifted by kWarmShift steps per step of age, mapped onto this step's
+// rows and variables and given to the solver as its first working set. Any guess is safe: the
+// solver drops what does not belong and adds what is missing (the optimum is the same).
+void Controller::Impl::propose_guess(bool relaxed) {
+  guess_pending = false;
+  const ActiveMemory* best = nullptr;
+  double best_distance = kInf;
+  for (const auto& mem : memory) {
+    if (!mem.valid || mem.relaxed != relaxed || mem.age > kWarmHistory) continue;
+    const double dist = (mem.unconstrained - Uunc).squaredNorm();
+    if (dist < best_distance) {
+      best_distance = dist;
+      best = &mem;
+    }
+  }
+  warm_guess.clear();
+  if (!best) return;
+  const int shift = kWarmShift * best->age;
+  for (const MemoryEntry& e : best->entries) {
+    switch (e.type) {
+      case MemoryEntry::Type::kRow: {
+        const int pos = map_entry(e, shift, relaxed);
+        if (pos >= 0) warm_guess.push_back({qp::ActiveConstraint::Kind::kRow, pos});
+        break;
+      }
+      case MemoryEntry::Type::kLower:
+      case MemoryEntry::Type::kUpper: {
+        const int i = e.index - 3 * shift;
+        if (i >= 0)
+          warm_guess.push_back({e.type == MemoryEntry::Type::kLower ? qp::ActiveConstraint::Kind::kLower
+                                                                    : qp::ActiveConstraint::Kind::kUpper, i});
+        break;
+      }
+      case MemoryEntry::Type::kSlackLower:
+        if (relaxed && slot_of_group[e.index] >= 0)
+          warm_guess.push_back({qp::ActiveConstraint::Kind::kLower, n + slot_of_group[e.index]});
+        break;
+    }
+  }
+  solver.set_warm_start(warm_guess);
 }
 
 int Controller::Impl::select(int kind, int index, int group) {
-  char& flag = kind == 0 ? step_in[index] : kind == 1 ? exp_in[index] : conn_in[index];
+  int& flag = kind == 0 ? step_in[index] : kind == 1 ? exp_in[index] : conn_in[index];
   if (flag) return 0;
   if (m_sel >= max_m) {
     overflow = true;  // a row that should be handed over cannot be: the result is not exact
     return 1;
   }
-  flag = 1;
+  flag = m_sel + 1;
   sel_kind[m_sel] = kind;
   sel_index[m_sel] = index;
   sel_group[m_sel] = group;
@@ -666,8 +885,12 @@ void Controller::Impl::clear_selection() {
   m_sel = 0;
   overflow = false;
   for (int g = 0; g < n_groups; ++g) slot_of_group[g] = -1;
+  for (int& g : group_of_slot) g = -1;
   n_slots = 0;
   relaxed_active = false;
+  prepared_nq = 0;
+  guess_pending = s.fast_path;
+  for (auto& mem : memory) ++mem.age;
 }
 
 void Controller::Impl::select_all() {
@@ -717,30 +940,59 @@ void Controller::Impl::enter_relaxed() {
 }
 
 bool Controller::Impl::solve_screened(bool relaxed, bool screen, int& iterations) {
-  if (relaxed && !relaxed_active) enter_relaxed();
+  if (relaxed && !relaxed_active) {
+    enter_relaxed();
+    assign_all_slots();
+    guess_pending = s.fast_path;
+  }
   int last_nq = -1;
   for (int pass = 0; pass < kMaxScreenPasses; ++pass) {
+    const int nq = relaxed ? n + n_slots : n;
+    // Fast path: the first pass starts from an earlier step's active set; later passes only
+    // append rows, so the previous pass's active set is still valid (warm start).
+    bool warm = nq == last_nq;
+    if (guess_pending) {
+      propose_guess(relaxed);
+      warm = !warm_guess.empty();
+    }
     if (relaxed)
       for (int r = 0; r < m_sel; ++r) assign_slot(r, sel_group[r]);
-    const int nq = relaxed ? n + n_slots : n;
-    // Later passes only append rows: the previous pass's active set is still valid (warm start).
-    const bool warm = nq == last_nq;
     last_nq = nq;
     qp::Status st;
-    if (relaxed)
+    if (s.fast_path) {
+      // Our Cholesky factor, handed over once per step (issue 4).
+      if (prepared_nq != nq && !prepare_solver(nq)) return false;
+      if (relaxed)
+        st = solver.solve_prepared(fq.head(nq), lbq.head(nq), ubq.head(nq), Aq.topLeftCorner(m_sel, nq),
+                                   bq.head(m_sel), warm);
+      else
+        st = solver.solve_prepared(f, lb, ub, Aq.topLeftCorner(m_sel, n), bq.head(m_sel), warm);
+    } else if (relaxed) {
       st = solver.solve(Hq.topLeftCorner(nq, nq), fq.head(nq), lbq.head(nq), ubq.head(nq),
                         Aq.topLeftCorner(m_sel, nq), bq.head(m_sel), warm);
-    else
+    } else {
       st = solver.solve(H, f, lb, ub, Aq.topLeftCorner(m_sel, n), bq.head(m_sel), warm);
+    }
     iterations += solver.iterations();
     if (st != qp::Status::kOptimal) return false;
-    xq.head(nq) = solver.x();
-    U = solver.x().head(n);
+    const auto x = solver.solution();  // a view: no copy, no allocation whatever nq
+    xq.head(nq) = x;
+    U = x.head(n);
     if (!U.allFinite()) return false;
     hz.positions(x0_cache, U, X);
-    if (!screen) return !overflow;
-    if (add_violated(U, relaxed) == 0) return true;
-    if (overflow) return false;
+    bool done = false;
+    if (!screen) {
+      done = !overflow;
+    } else if (add_violated(U, relaxed) == 0) {
+      done = true;
+    } else if (overflow) {
+      return false;
+    }
+    if (done) {
+      remember_active(relaxed);
+      return true;
+    }
+    if (!screen) return false;
   }
   return false;
 }
@@ -871,7 +1123,8 @@ const StepOutput& Controller::step(const StepInput& in) {
           solved = true;
         } else {
           m.select_near(m.Xlin);
-          solved = m.solve_screened(false, true, iterations);
+          // A row infeasible on its own: the plain QP has no solution, go to the relaxed one.
+          if (!m.certify_infeasible()) solved = m.solve_screened(false, true, iterations);
         }
       } else {
         m.select_all();

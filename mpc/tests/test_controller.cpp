@@ -3,6 +3,7 @@
 
 #include <fmpc/mpc/controller.hpp>
 #include <fmpc/mpc/terms.hpp>
+#include <fmpc/mpc/workload.hpp>
 
 #include <Eigen/Cholesky>
 #include <gtest/gtest.h>
@@ -341,6 +342,43 @@ TEST(Controller, FastPathEqualsThePlainPathOnTheSameQPs) {
       EXPECT_GT(count.with_rows, 5) << "the run must exercise constrained steps";
       EXPECT_EQ(oa.relaxed, 0);
       EXPECT_EQ(ob.relaxed, 0);
+    }
+  }
+}
+
+TEST(Controller, FastPathEqualsThePlainPathOnTheRelaxedBenchmarkSteps) {
+  // The recorded benchmark workload (fmpc bench step): in the paper formulation most steps are
+  // relaxed (an Eq. 25 row and the workspace box conflict). The same inputs go through a
+  // fast-path controller (infeasibility certificate, one relaxed QP with every slack, our factor
+  // handed to the solver, warm start from remembered active sets) and a plain one (every row,
+  // plain QP first, Cholesky by the solver, cold): same plan, same status at every step.
+  for (auto form : {Formulation::kPaper, Formulation::kRobust}) {
+    for (int hp : {5, 15}) {
+      const workload::Workload w = workload::record(workload::benchmark_settings(form, hp), 120);
+      ControllerSettings plain_settings = w.settings;
+      plain_settings.fast_path = false;
+      Controller fast(w.settings, w.formation), plain(plain_settings, w.formation);
+      int relaxed = 0, solver_steps = 0;
+      double worst = 0.0;
+      for (const auto& rs : w.steps) {
+        StepInput in;
+        in.time = rs.time;
+        in.position = rs.position;
+        in.messages = rs.messages;
+        in.sensed = rs.sensed;
+        in.obstacles = w.obstacles;
+        const StepOutput& a = fast.step(in);
+        const StepOutput& b = plain.step(in);
+        ASSERT_EQ(a.status, b.status) << to_string(form) << " Hp " << hp << " t " << rs.time;
+        for (int k = 0; k < w.settings.control_horizon; ++k) worst = std::max(worst, (a.plan[k] - b.plan[k]).norm());
+        relaxed += a.status == StepStatus::kRelaxed;
+        solver_steps += a.iterations > 0;
+      }
+      EXPECT_LT(worst, 1e-9) << to_string(form) << " Hp " << hp;
+      if (form == Formulation::kPaper && hp == 15) {
+        EXPECT_GT(relaxed, 50) << "the run must exercise relaxed steps";
+      }
+      EXPECT_GT(solver_steps + relaxed, 3) << "the run must exercise the solver";
     }
   }
 }
