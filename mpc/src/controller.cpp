@@ -49,6 +49,17 @@ struct StepRow {
   double b = 0.0;
 };
 
+//! Input-rate row (issue 5): sign (u_var - u_prev) <= b, u_prev = U[prev], or for the first
+//! input (prev < 0) the command applied last step; b = a_max T or -a_min T.
+struct RateRow {
+  int var = 0;
+  int prev = -1;
+  int axis = 0;
+  double sign = 1.0;
+  double b = 0.0;
+};
+constexpr double kScreenRate = 0.5;  //!< rate rows within this fraction of their bound are handed over
+
 //! Connectivity polytope of one link at one step: the fixed normals n_k, n_k'(x - center) <= h.
 struct ConnBlock {
   int t = 0;
@@ -133,7 +144,7 @@ void validate_formation(const ControllerSettings& s, const FormationData& f) {
 
 // Capacities of the QP handed to the solver, from the settings.
 struct Capacity {
-  int others, step_rows, links, explicit_rows, conn_blocks, groups, n_max, m_max;
+  int others, step_rows, links, explicit_rows, conn_blocks, rate_rows, groups, n_max, m_max;
   explicit Capacity(const ControllerSettings& s) {
     const int hp = s.prediction_horizon;
     others = s.max_neighbours + s.max_sensed;
@@ -141,12 +152,13 @@ struct Capacity {
     links = s.max_neighbours;
     explicit_rows = others + s.max_obstacles + links;
     conn_blocks = hp * links;
-    groups = others + s.max_obstacles + links + 1;
+    rate_rows = s.rate_limited() ? 6 * s.control_horizon : 0;
+    groups = others + s.max_obstacles + links + 2;  // ..., the rate rows, the workspace (last)
     n_max = 3 * s.control_horizon + kMaxSlacks;
     // Screened rows handed to the solver (fast path); the reference path (fast_path = false)
     // hands every row and is sized for all of them.
     const int all = step_rows + explicit_rows + conn_blocks * kNormals;
-    m_max = s.fast_path ? std::min(all, kMaxSolverRows) : all;
+    m_max = (s.fast_path ? std::min(all, kMaxSolverRows) : all) + rate_rows;
   }
 };
 
@@ -187,10 +199,14 @@ struct Controller::Impl {
   Eigen::VectorXd bexp;
   std::vector<int> exp_group;
   int n_exp = 0;
+  std::vector<RateRow> rate;    //!< input-rate rows (empty without acceleration limits)
+  std::vector<char> rate_in;
+  int rate_group = 0;
+  Eigen::Vector3d u_prev = Eigen::Vector3d::Zero();  //!< u(k-1): first input of the committed plan
   // Rows handed to the solver.
   Eigen::MatrixXd Aq;
   Eigen::VectorXd bq;
-  std::vector<int> sel_kind, sel_index, sel_group;  //!< kind 0 step row, 1 explicit, 2 conn (block*kNormals+k)
+  std::vector<int> sel_kind, sel_index, sel_group;  //!< kind 0 step row, 1 explicit, 2 conn (block*kNormals+k), 3 rate
   int m_sel = 0, max_m = 0;
   std::vector<char> step_in, exp_in, conn_in;
   std::vector<int> slot_of_group;
@@ -232,6 +248,12 @@ struct Controller::Impl {
   Eigen::Vector3d x0_cache = Eigen::Vector3d::Zero();
   void emit(double time, bool relaxed, const char* status);
   void select_all();
+  char& selected(int kind, int index) {
+    return kind == 0 ? step_in[index] : kind == 1 ? exp_in[index] : kind == 2 ? conn_in[index] : rate_in[index];
+  }
+  void build_rate_rows();
+  void select_near_rate();
+  void rate_project(Eigen::Ref<Eigen::VectorXd> Uv) const;
   void select_near(const Eigen::Ref<const Eigen::Matrix3Xd>& Xref);
   void clear_selection();
   void enter_relaxed();
@@ -273,6 +295,8 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   exp_in.assign(cap.explicit_rows, 0);
   conn_in.assign(conn.size() * kNormals, 0);
   n_groups = cap.groups;
+  rate_group = n_groups - 2;
+  build_rate_rows();
   slot_of_group.assign(n_groups, -1);
   max_m = cap.m_max;
   const int n_max = cap.n_max;
@@ -566,6 +590,10 @@ double Controller::Impl::row_value(int kind, int index, const Eigen::Ref<const E
       return r.a.dot(X.col(r.t)) - r.b;
     }
     case 1: return Aexp.row(index).dot(Uv) - bexp(index);
+    case 3: {
+      const RateRow& r = rate[index];
+      return r.sign * (Uv(r.var) - (r.prev >= 0 ? Uv(r.prev) : u_prev(r.axis))) - r.b;
+    }
     default: {
       const ConnBlock& b = conn[index / kNormals];
       const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
@@ -588,6 +616,13 @@ void Controller::Impl::write_row(int r, int kind, int index, const Eigen::Vector
       Aq.row(r).head(n) = Aexp.row(index);
       bq(r) = bexp(index);
       break;
+    case 3: {
+      const RateRow& row = rate[index];
+      Aq(r, row.var) = row.sign;
+      if (row.prev >= 0) Aq(r, row.prev) = -row.sign;
+      bq(r) = row.b + (row.prev >= 0 ? 0.0 : row.sign * u_prev(row.axis));
+      break;
+    }
     default: {
       const ConnBlock& b = conn[index / kNormals];
       const Eigen::Vector3d& a = normals().n[index % kNormals];
@@ -597,6 +632,38 @@ void Controller::Impl::write_row(int r, int kind, int index, const Eigen::Vector
       break;
     }
   }
+}
+
+// Input-rate rows (issue 5): a_min T <= u(k+s) - u(k+s-1) <= a_max T per axis, s = 0..Hu-1, as
+// rows on U; only finite bounds give rows. u(k-1) enters the right-hand side of the s = 0 rows.
+void Controller::Impl::build_rate_rows() {
+  rate.clear();
+  if (!s.rate_limited()) return;
+  for (int k = 0; k < hu; ++k)
+    for (int a = 0; a < 3; ++a) {
+      const int var = 3 * k + a, prev = k == 0 ? -1 : 3 * (k - 1) + a;
+      if (std::isfinite(s.acceleration_max(a))) rate.push_back(RateRow{var, prev, a, 1.0, s.acceleration_max(a) * T});
+      if (std::isfinite(s.acceleration_min(a))) rate.push_back(RateRow{var, prev, a, -1.0, -s.acceleration_min(a) * T});
+    }
+  rate_in.assign(rate.size(), 0);
+}
+
+void Controller::Impl::select_near_rate() {
+  // Screening at the shifted previous plan: rows within kScreenRate of their bound.
+  for (int i = 0; i < static_cast<int>(rate.size()); ++i)
+    if (row_value(3, i, Ulin) > -kScreenRate * rate[i].b) select(3, i, rate_group);
+}
+
+void Controller::Impl::rate_project(Eigen::Ref<Eigen::VectorXd> Uv) const {
+  // Fallback plans: clip each input into the rate band around the previous one (and the box;
+  // the intersection is never empty because the previous input lies in the box).
+  if (rate.empty()) return;
+  for (int k = 0; k < hu; ++k)
+    for (int a = 0; a < 3; ++a) {
+      const double prev = k == 0 ? u_prev(a) : Uv(3 * (k - 1) + a);
+      double v = std::clamp(Uv(3 * k + a), prev + s.acceleration_min(a) * T, prev + s.acceleration_max(a) * T);
+      Uv(3 * k + a) = std::clamp(v, lb(3 * k + a), ub(3 * k + a));
+    }
 }
 
 void Controller::Impl::assign_slot(int r, int group) {
@@ -611,7 +678,7 @@ void Controller::Impl::assign_slot(int r, int group) {
 }
 
 int Controller::Impl::select(int kind, int index, int group) {
-  char& flag = kind == 0 ? step_in[index] : kind == 1 ? exp_in[index] : conn_in[index];
+  char& flag = selected(kind, index);
   if (flag) return 0;
   if (m_sel >= max_m) {
     overflow = true;  // a row that should be handed over cannot be: the result is not exact
@@ -638,6 +705,8 @@ int Controller::Impl::add_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv, 
     if (!step_in[i] && row_value(0, i, Uv) > allowed(rows[i].group)) violated += select(0, i, rows[i].group);
   for (int i = 0; i < n_exp; ++i)
     if (!exp_in[i] && row_value(1, i, Uv) > allowed(exp_group[i])) violated += select(1, i, exp_group[i]);
+  for (int i = 0; i < static_cast<int>(rate.size()); ++i)
+    if (!rate_in[i] && row_value(3, i, Uv) > allowed(rate_group)) violated += select(3, i, rate_group);
   const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
   for (int bi = 0; bi < n_conn; ++bi) {
     const ConnBlock& b = conn[bi];
@@ -661,7 +730,7 @@ int Controller::Impl::add_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv, 
 void Controller::Impl::clear_selection() {
   for (int r = 0; r < m_sel; ++r) {
     const int k = sel_kind[r], i = sel_index[r];
-    (k == 0 ? step_in[i] : k == 1 ? exp_in[i] : conn_in[i]) = 0;
+    selected(k, i) = 0;
   }
   m_sel = 0;
   overflow = false;
@@ -673,6 +742,7 @@ void Controller::Impl::clear_selection() {
 void Controller::Impl::select_all() {
   for (int i = 0; i < n_rows; ++i) select(0, i, rows[i].group);
   for (int i = 0; i < n_exp; ++i) select(1, i, exp_group[i]);
+  for (int i = 0; i < static_cast<int>(rate.size()); ++i) select(3, i, rate_group);
   for (int bi = 0; bi < n_conn; ++bi)
     for (int k = 0; k < kNormals; ++k) select(2, bi * kNormals + k, conn[bi].group);
 }
@@ -683,6 +753,7 @@ void Controller::Impl::select_near(const Eigen::Ref<const Eigen::Matrix3Xd>& Xre
   for (int i = 0; i < n_rows; ++i)
     if (row_value(0, i, U) > -kScreenDistance) select(0, i, rows[i].group);
   for (int i = 0; i < n_exp; ++i) select(1, i, exp_group[i]);  // few (Eq. 25, 29): all of them
+  select_near_rate();
   const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
   for (int bi = 0; bi < n_conn; ++bi) {
     const ConnBlock& b = conn[bi];
@@ -782,6 +853,9 @@ const StepOutput& Controller::step(const StepInput& in) {
     m.committed.U = m.current.U;
   }
   m.shifted(m.committed, in.time, m.Ulin);
+  // u(k-1) for the rate rows: the first input of the committed plan (the command applied at the
+  // previous step); zero before the first plan (the quadcopters start at rest).
+  m.u_prev = m.committed.valid ? Eigen::Vector3d(m.committed.U.head<3>()) : Eigen::Vector3d::Zero();
   m.hz.positions(x0, m.Ulin, m.Xlin);
   if (m.current.valid && std::abs(m.current.stamp - in.time) < 1e-9) {
     m.shifted(m.current, in.time, m.Ulin_cur);
@@ -892,6 +966,7 @@ const StepOutput& Controller::step(const StepInput& in) {
     status = StepStatus::kFallback;
     m.U = (0.5 * m.Ulin).cwiseMax(m.lb).cwiseMin(m.ub);
     if (!m.U.allFinite()) m.U.setZero();
+    m.rate_project(m.U);
     m.hz.positions(x0, m.U, m.X);
   }
   m.U = m.U.cwiseMax(m.lb).cwiseMin(m.ub);  // solver tolerance: stay inside the bounds exactly

@@ -76,6 +76,13 @@ void ControllerSettings::validate() const {
     if (!(velocity_min[a] < velocity_max[a]))
       fail("velocity_limit", velocity_min[a], "(minimum) must be less than the maximum " + std::to_string(velocity_max[a]));
   }
+  for (int a = 0; a < 3; ++a) {
+    // Infinite means no limit on that axis and direction; a finite bound must leave u(k-1) feasible.
+    if (std::isnan(acceleration_max[a]) || !(acceleration_max[a] > 0.0))
+      fail("acceleration_limit", acceleration_max[a], "(maximum) must be greater than 0");
+    if (std::isnan(acceleration_min[a]) || !(acceleration_min[a] < 0.0))
+      fail("acceleration_limit", acceleration_min[a], "(minimum) must be less than 0");
+  }
   positive("collision.safety_distance", collision.safety_distance);
   positive("collision.gain", collision.gain);
   if (!(collision.sensing_radius > 0.0) || std::isnan(collision.sensing_radius))
@@ -104,6 +111,10 @@ void ControllerSettings::validate() const {
   if (max_neighbours < 0) fail("max_neighbours", max_neighbours, "must not be negative");
   if (max_sensed < 0) fail("max_sensed", max_sensed, "must not be negative");
   if (max_obstacles < 0) fail("max_obstacles", max_obstacles, "must not be negative");
+}
+
+bool ControllerSettings::rate_limited() const {
+  return acceleration_min.array().isFinite().any() || acceleration_max.array().isFinite().any();
 }
 
 }  // namespace fmpc

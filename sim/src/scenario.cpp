@@ -73,7 +73,7 @@ const std::vector<std::string> kTopKeys = {"name", "seed", "dt", "duration", "ag
                                            "controller", "noise", "success", "dynamics"};
 const std::vector<std::string> kControllerKeys = {
     "formulation", "architecture", "neighbour_prediction", "reference", "prediction_horizon", "control_horizon",
-    "first_penalized_step", "consensus_weight", "control_weight", "velocity_limit", "collision", "connectivity",
+    "first_penalized_step", "consensus_weight", "control_weight", "velocity_limit", "acceleration_limit", "collision", "connectivity",
     "workspace", "deadlock", "max_neighbours", "max_sensed", "max_obstacles", "second_pass", "reference_step", "fast_path"};
 
 ConstraintMode constraint_mode(const std::string& s) {
@@ -260,6 +260,21 @@ struct Parser {
         const double b = r.positive(v, q);
         c.velocity_min.setConstant(-b);
         c.velocity_max.setConstant(b);
+      }
+    }
+    if (const YAML::Node v = n["acceleration_limit"]) {
+      // Input-rate limit (issue 5): a > 0 for [-a, a], or [min, max] with min < 0 < max [m/s^2].
+      const std::string q = p + ".acceleration_limit";
+      if (v.IsSequence()) {
+        const Eigen::VectorXd b = r.vector(v, q, 2);
+        if (!(b[0] < 0.0)) r.fail(q, "minimum " + format_number(b[0]) + " must be less than 0");
+        if (!(b[1] > 0.0)) r.fail(q, "maximum " + format_number(b[1]) + " must be greater than 0");
+        c.acceleration_min.setConstant(b[0]);
+        c.acceleration_max.setConstant(b[1]);
+      } else {
+        const double b = r.positive(v, q);
+        c.acceleration_min.setConstant(-b);
+        c.acceleration_max.setConstant(b);
       }
     }
     if (n["collision"]) collision(n["collision"]);
@@ -599,6 +614,9 @@ std::string write_scenario(const Scenario& s) {
   // velocity_limit is one [min, max] for every axis in the file format.
   e << YAML::Key << "velocity_limit" << YAML::Value << YAML::Flow << YAML::BeginSeq << Num{c.velocity_min.x()}
     << Num{c.velocity_max.x()} << YAML::EndSeq;
+  if (c.rate_limited())
+    e << YAML::Key << "acceleration_limit" << YAML::Value << YAML::Flow << YAML::BeginSeq << Num{c.acceleration_min.x()}
+      << Num{c.acceleration_max.x()} << YAML::EndSeq;
   const auto& col = c.collision;
   e << YAML::Key << "collision" << YAML::Value << YAML::Flow << YAML::BeginMap;
   e << YAML::Key << "constraints" << YAML::Value << to_string(col.constraints);

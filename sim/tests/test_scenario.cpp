@@ -233,6 +233,20 @@ TEST(Scenario, ScalarAndStructuredForms) {
   EXPECT_EQ(s.controller.velocity_max, Eigen::Vector3d::Constant(2));
   EXPECT_ERROR(with("controller", "controller:\n  velocity_limit: [2, 1]"), "controller.velocity_limit: minimum 2 must be less than maximum 1");
   EXPECT_ERROR(with("controller", "controller:\n  consensus_weight: {min: 20, max: 100}"), "error_threshold (> 0) is required when min != max");
+  // Input-rate limit (issue 5): off by default, a scalar or [min, max], finite, min < 0 < max.
+  EXPECT_FALSE(s.controller.rate_limited());
+  const Scenario a = parse_scenario(with("controller", "controller:\n  acceleration_limit: 4.5"), "t.yaml");
+  EXPECT_EQ(a.controller.acceleration_min, Eigen::Vector3d::Constant(-4.5));
+  EXPECT_EQ(a.controller.acceleration_max, Eigen::Vector3d::Constant(4.5));
+  const Scenario b = parse_scenario(with("controller", "controller:\n  acceleration_limit: [-3, 6]"), "t.yaml");
+  EXPECT_EQ(b.controller.acceleration_min, Eigen::Vector3d::Constant(-3));
+  EXPECT_EQ(b.controller.acceleration_max, Eigen::Vector3d::Constant(6));
+  EXPECT_ERROR(with("controller", "controller:\n  acceleration_limit: 0"), "t.yaml: controller.acceleration_limit: 0 must be greater than 0");
+  EXPECT_ERROR(with("controller", "controller:\n  acceleration_limit: .inf"), "t.yaml: controller.acceleration_limit: ");
+  EXPECT_ERROR(with("controller", "controller:\n  acceleration_limit: .nan"), "t.yaml: controller.acceleration_limit: ");
+  EXPECT_ERROR(with("controller", "controller:\n  acceleration_limit: [1, 2]"), "controller.acceleration_limit: minimum 1 must be less than 0");
+  EXPECT_ERROR(with("controller", "controller:\n  acceleration_limit: [-1, -0.5]"), "controller.acceleration_limit: maximum -0.5 must be greater than 0");
+  EXPECT_ERROR(with("controller", "controller:\n  acceleration_limit: [-1, .inf]"), "controller.acceleration_limit[1]: ");
 }
 
 TEST(Scenario, Dynamics) {
@@ -261,6 +275,8 @@ success: {formation_tolerance: 0.07, stop_when_settled: true}
   a.controller.workspace = {true, Eigen::Vector3d(-3, -3, 0), Eigen::Vector3d(3, 3, 3)};
   a.second_pass = true;
   a.controller.fast_path = false;
+  a.controller.acceleration_min = Eigen::Vector3d::Constant(-2.5);
+  a.controller.acceleration_max = Eigen::Vector3d::Constant(3.5);
   a.dt = a.controller.period = 1.0 / 30.0;  // not a short decimal
   const std::string y = write_scenario(a);
   const Scenario b = parse_scenario(y, "written.yaml");
@@ -279,6 +295,8 @@ success: {formation_tolerance: 0.07, stop_when_settled: true}
   EXPECT_EQ(b.controller.workspace.min, a.controller.workspace.min);
   EXPECT_TRUE(b.second_pass);
   EXPECT_FALSE(b.controller.fast_path);
+  EXPECT_EQ(b.controller.acceleration_min, a.controller.acceleration_min);
+  EXPECT_EQ(b.controller.acceleration_max, a.controller.acceleration_max);
   EXPECT_TRUE(b.success.stop_when_settled);
   EXPECT_EQ(b.seed, a.seed);
 }

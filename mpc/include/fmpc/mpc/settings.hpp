@@ -68,6 +68,10 @@ struct ControllerSettings {
   double control_weight = 1.0;    //!< gamma (Eq. 7)
   Eigen::Vector3d velocity_min = Eigen::Vector3d::Constant(-3.0);  //!< [m/s] (A.13)
   Eigen::Vector3d velocity_max = Eigen::Vector3d::Constant(3.0);   //!< [m/s]
+  //! Input-rate (acceleration) limit, per axis [m/s^2]: a_min T <= u(k+s) - u(k+s-1) <= a_max T,
+  //! s = 0..Hu-1, u(k-1) the command applied last step. Infinite (the default): no rows.
+  Eigen::Vector3d acceleration_min = Eigen::Vector3d::Constant(-std::numeric_limits<double>::infinity());
+  Eigen::Vector3d acceleration_max = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
   CollisionSettings collision;
   ConnectivitySettings connectivity;
   WorkspaceSettings workspace;
@@ -84,6 +88,8 @@ struct ControllerSettings {
   void apply_formulation_defaults(Formulation f);
   //! Throws std::invalid_argument("controller.<field>: <value> <problem>").
   void validate() const;
+  //! True if any acceleration bound is finite (the rate rows exist).
+  bool rate_limited() const;
 };
 
 const char* to_string(Formulation);
