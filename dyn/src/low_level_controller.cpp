@@ -94,7 +94,7 @@ Eigen::Vector4d LowLevelController::mix(double thrust, const Eigen::Vector3d& to
 }
 
 LowLevelOutput LowLevelController::update(const VehicleState& seen, const Eigen::Vector3d& velocity_setpoint,
-                                          double yaw) {
+                                          double yaw, const Eigen::Vector3d& acceleration_ff) {
   LowLevelOutput out;
   const double g = vehicle_.gravity, m = vehicle_.mass;
   const double lim = gains_.max_velocity_setpoint;
@@ -112,6 +112,7 @@ LowLevelOutput LowLevelController::update(const VehicleState& seen, const Eigen:
   integral_ = integral_.cwiseMax(-gains_.integral_limit).cwiseMin(gains_.integral_limit);
   const Eigen::Vector3d drag_ff = (vehicle_.linear_drag + vehicle_.quadratic_drag * v_sp.norm()) / m * v_sp;
   Eigen::Vector3d a = gains_.velocity_gain * e_v + integral_ + drag_ff;
+  if (finite(acceleration_ff)) a += acceleration_ff;  // the shaped command's slope (command_ramp_time)
 
   // Saturations: climb / sink, then tilt (|a_xy| <= (g + a_z) tan(max_tilt)).
   bool sat = false;

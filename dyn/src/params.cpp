@@ -86,6 +86,8 @@ void SwarmSettings::validate() const {
   gains.validate();
   disturbances.validate();
   positive("physics_dt", physics_dt);
+  if (!std::isfinite(command_ramp_time) || command_ramp_time < 0.0)
+    fail("command_ramp_time", command_ramp_time, "must be finite and not negative");
   positive("control_dt", control_dt);
   positive("reference_period", reference_period);
   if (physics_dt > 0.01) fail("physics_dt", physics_dt, "must be at most 0.01 s");

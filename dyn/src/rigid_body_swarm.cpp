@@ -66,6 +66,9 @@ RigidBodySwarm::RigidBodySwarm(int count, const SwarmSettings& settings)
   position_refs_.setZero(3, count);
   hold_positions_.setZero(3, count);
   commands_.setZero(3, count);
+  previous_commands_.setZero(3, count);
+  signal_.setZero(3, count);
+  slope_.setZero(3, count);
   attitudes_.setZero(4, count);
   rotor_thrusts_.setZero(4, count);
   Eigen::Matrix3Xd start(3, count);
@@ -109,6 +112,10 @@ void RigidBodySwarm::reset(const Eigen::Matrix3Xd& positions, const Eigen::Matri
   position_refs_ = positions;
   hold_positions_ = positions;
   commands_.setZero();
+  previous_commands_.setZero();
+  signal_.setZero();
+  slope_.setZero();
+  period_start_ = 0;
   gust_.setZero();
   rng_.seed(settings_.disturbances.seed);
   normal_.reset();
@@ -210,17 +217,39 @@ void RigidBodySwarm::control_update() {
 
     LowLevelController& c = controllers_[iu];
     Eigen::Vector3d v_sp;
+    Eigen::Vector3d a_ff = Eigen::Vector3d::Zero();
     if (hold_[iu]) {
       v_sp = c.position_loop(seen, hold_positions_.col(i), Eigen::Vector3d::Zero());
     } else if (settings_.feed == FeedMode::kPosition) {
-      const Eigen::Vector3d ff = settings_.position_feedforward ? Eigen::Vector3d(commands_.col(i)) : Eigen::Vector3d::Zero();
+      const Eigen::Vector3d ff = settings_.position_feedforward ? Eigen::Vector3d(signal_.col(i)) : Eigen::Vector3d::Zero();
       v_sp = c.position_loop(seen, position_refs_.col(i), ff);
+      if (settings_.position_feedforward) a_ff = slope_.col(i);
     } else {
-      v_sp = commands_.col(i);
+      v_sp = signal_.col(i);
+      a_ff = slope_.col(i);
     }
-    const LowLevelOutput out = c.update(seen, v_sp, 0.0);
+    const LowLevelOutput out = c.update(seen, v_sp, 0.0, a_ff);
     if (out.saturated) ++saturated_;
     for (int r = 0; r < 4; ++r) d->ctrl[ctrl_adr_ + r] = out.rotor_thrusts[r];
+  }
+}
+
+void RigidBodySwarm::shape_commands() {
+  // command_ramp_time tau > 0: w(t) = u_prev + min(1, (t - t_k) / tau) (u - u_prev), slope
+  // (u - u_prev) / tau while ramping (acceleration feed-forward); tau = 0: w = u, no slope.
+  const double tau = settings_.command_ramp_time;
+  if (!(tau > 0.0)) {
+    signal_ = commands_;
+    slope_.setZero();
+    return;
+  }
+  const double elapsed = static_cast<double>(step_ - period_start_) * settings_.physics_dt;
+  if (elapsed >= tau) {
+    signal_ = commands_;
+    slope_.setZero();
+  } else {
+    signal_ = previous_commands_ + (elapsed / tau) * (commands_ - previous_commands_);
+    slope_ = (commands_ - previous_commands_) / tau;
   }
 }
 
@@ -235,6 +264,10 @@ StepResult RigidBodySwarm::advance(const Eigen::Ref<const Eigen::Matrix3Xd>& vel
     result.status = StepStatus::kInvalidCommand;
     return result;
   }
+  // The new ramp starts where the shaped signal is now (the previous command once its ramp ended).
+  shape_commands();
+  previous_commands_ = signal_;
+  period_start_ = step_;
   for (int i = 0; i < count_; ++i)
     for (int k = 0; k < 3; ++k) {
       const double u = velocity_commands(k, i);
@@ -253,8 +286,9 @@ StepResult RigidBodySwarm::advance(const Eigen::Ref<const Eigen::Matrix3Xd>& vel
   const long bad_before = bad_state_warnings();
   try {
     for (int s = 0; s < steps; ++s) {
+      shape_commands();
       if (settings_.feed == FeedMode::kPosition && step_ % reference_every_ == 0)
-        position_refs_ += settings_.reference_period * commands_;  // Euler at T_r (Sec. 4.2)
+        position_refs_ += settings_.reference_period * signal_;  // Euler at T_r (Sec. 4.2); signal_ = commands_ unshaped
       if (step_ % control_every_ == 0) control_update();
       apply_drag();
       for (int i = 0; i < count_; ++i) mj_step(m, mujoco_.data(i));

@@ -44,6 +44,11 @@ TEST(DynParams, BadFieldsAreNamedWithTheirValue) {
   s = {};
   s.gains.max_tilt = 2.0;
   EXPECT_NE(message_of(s).find("gains.max_tilt: 2"), std::string::npos) << message_of(s);
+  s = {};
+  s.command_ramp_time = -0.1;
+  EXPECT_NE(message_of(s).find("command_ramp_time: -0.1"), std::string::npos) << message_of(s);
+  s.command_ramp_time = std::nan("");
+  EXPECT_NE(message_of(s).find("command_ramp_time: nan"), std::string::npos) << message_of(s);
 }
 
 }  // namespace

@@ -139,6 +139,59 @@ TEST(DynFeed, PositionModeIntegratesTheCommandsByEulerAtTr) {
   EXPECT_LT((again.positions().col(0) - (Eigen::Vector3d(0, 0, 1) + 4.0 * v)).norm(), 0.1);
 }
 
+// command_ramp_time (issue 5): within each period the command signal moves linearly from the
+// previous command to the new one over tau, then holds. Position feed with a running sum: the
+// reference is exactly the Euler sum of that signal, computed here independently.
+TEST(DynFeed, CommandRampIsIntegratedExactlyInThePositionReference) {
+  SwarmSettings s;
+  s.feed = FeedMode::kPosition;
+  s.reference_from_measured = false;
+  s.command_ramp_time = 0.05;
+  RigidBodySwarm swarm(1, s);
+  swarm.reset(column(0, 0, 1));
+  Eigen::Vector3d expected(0, 0, 1), prev = Eigen::Vector3d::Zero();
+  for (int k = 0; k < 30; ++k) {
+    const Eigen::Vector3d u(0.2 * std::sin(0.3 * k), 0.1 * (k % 4), -0.05 * (k % 3));
+    swarm.advance(u.replicate(1, 1), 0.1);
+    for (int m = 0; m < 10; ++m) {  // T_r = 0.01 s: the signal at m T_r, Euler forward
+      const double f = std::min(1.0, m * 0.01 / s.command_ramp_time);
+      expected += 0.01 * (prev + f * (u - prev));
+    }
+    ASSERT_LT((swarm.position_references().col(0) - expected).norm(), 1e-12) << "period " << k;
+    prev = u;
+  }
+}
+
+// With a rate-limited command profile (steps of a T, a = 2 m/s^2, as the MPC's acceleration_limit
+// gives), the ramp with acceleration feed-forward keeps the vehicle's velocity at each period's
+// end close to the command (the MPC's model); held steps lag by the velocity loop (~0.2 s). At
+// the profile's corners (the slope jumps by up to 4 m/s^2) the attitude loop needs a few
+// periods: the mean error is the figure, the largest is printed.
+TEST(DynFeed, CommandRampTracksARateLimitedProfileBetterThanSteps) {
+  double mean[2] = {0.0, 0.0}, worst[2] = {0.0, 0.0};
+  for (int ramp = 0; ramp < 2; ++ramp) {
+    SwarmSettings s;
+    s.command_ramp_time = ramp ? 0.1 : 0.0;
+    RigidBodySwarm swarm(1, s);
+    swarm.reset(column(0, 0, 1));
+    Eigen::Vector3d u = Eigen::Vector3d::Zero();
+    const int periods = 60;
+    for (int k = 0; k < periods; ++k) {
+      // Accelerate for 1 s, cruise, brake, reverse: x and y at 2 m/s^2, z at 1 m/s^2.
+      const double a = k < 10 ? 2.0 : k < 20 ? 0.0 : k < 40 ? -2.0 : 2.0;
+      u += 0.1 * Eigen::Vector3d(a, a, 0.5 * a);
+      ASSERT_EQ(swarm.advance(u.replicate(1, 1), 0.1).status, StepStatus::kOk);
+      const double e = (swarm.velocities().col(0) - u).cwiseAbs().maxCoeff();
+      mean[ramp] += e / periods;
+      worst[ramp] = std::max(worst[ramp], e);
+    }
+  }
+  std::printf("|v(t_k+1) - u(k)| on a 2 m/s^2 profile: held steps mean %.3f max %.3f m/s, ramp mean %.3f max %.3f m/s\n",
+              mean[0], worst[0], mean[1], worst[1]);
+  EXPECT_LT(mean[1], 0.05);
+  EXPECT_LT(mean[1], 0.3 * mean[0]);
+}
+
 TEST(DynStatus, BadPeriodAndBadCommandsAreStatusesNotExceptions) {
   RigidBodySwarm swarm(2, SwarmSettings{});
   EXPECT_EQ(swarm.advance(Eigen::Matrix3Xd::Zero(3, 2), 0.00015).status, StepStatus::kInvalidPeriod);

@@ -33,7 +33,7 @@ dyn::SwarmSettings mujoco_settings(const Scenario& sc) {
     r.fail("dynamics", std::string("not YAML: ") + e.what());
   }
   const std::string p = "dynamics";
-  r.keys(root, p, {"feed", "position_feedforward", "reference_from_measured", "physics_dt", "control_dt", "reference_period", "integrator",
+  r.keys(root, p, {"feed", "position_feedforward", "reference_from_measured", "command_ramp_time", "physics_dt", "control_dt", "reference_period", "integrator",
                    "vehicle", "gains", "disturbances"});
   if (const YAML::Node n = root["feed"])
     s.feed = r.choice(n, "dynamics.feed", {"velocity", "position"}) == "position" ? dyn::FeedMode::kPosition
@@ -42,6 +42,7 @@ dyn::SwarmSettings mujoco_settings(const Scenario& sc) {
   if (const YAML::Node n = root["reference_from_measured"])
     s.reference_from_measured = r.boolean(n, "dynamics.reference_from_measured");
   if (const YAML::Node n = root["integrator"]) s.rk4 = r.choice(n, "dynamics.integrator", {"euler", "rk4"}) == "rk4";
+  read_number(r, root, p, "command_ramp_time", s.command_ramp_time);
   read_number(r, root, p, "physics_dt", s.physics_dt);
   read_number(r, root, p, "control_dt", s.control_dt);
   read_number(r, root, p, "reference_period", s.reference_period);

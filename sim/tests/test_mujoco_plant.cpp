@@ -214,6 +214,101 @@ TEST(RigidBodyExperiments, GazeboColumnKinematicVersusRigidBody) {
   }
 }
 
+// Between two records r, r+1 (dt apart): positions by cubic Hermite interpolation from the
+// recorded positions and velocities (rigid bodies; error h^4/384 max |x^(4)|, below 1 mm here),
+// or linear (kinematic: the velocity is constant within a step). Every bound of the strict test
+// is checked at 10 points per step, not only at the records.
+struct Dense {
+  double min_agent = 1e9, min_obstacle = 1e9, max_edge = 0.0;
+};
+Dense dense_outcome(const Scenario& sc, const Trajectory& tr, const MujocoPlant* plant) {
+  Dense o;
+  const int n = sc.size();
+  const bool planar = sc.planar();
+  const double h = sc.dt;
+  std::vector<Eigen::Vector3d> x(static_cast<std::size_t>(n));
+  for (int r = 0; r + 1 < tr.records(); ++r)
+    for (int s = 0; s < 10; ++s) {
+      const double t = s / 10.0;
+      for (int i = 0; i < n; ++i) {
+        const Eigen::Vector3d p0 = tr.x(r, i), p1 = tr.x(r + 1, i);
+        if (plant == nullptr) {
+          x[static_cast<std::size_t>(i)] = (1 - t) * p0 + t * p1;
+        } else {
+          const Eigen::Vector3d v0 = plant->recorded_velocity(r, i), v1 = plant->recorded_velocity(r + 1, i);
+          const double h00 = 2 * t * t * t - 3 * t * t + 1, h10 = t * t * t - 2 * t * t + t;
+          const double h01 = -2 * t * t * t + 3 * t * t, h11 = t * t * t - t * t;
+          x[static_cast<std::size_t>(i)] = h00 * p0 + h10 * h * v0 + h01 * p1 + h11 * h * v1;
+        }
+      }
+      for (int i = 0; i < n; ++i) {
+        const Eigen::Vector3d& xi = x[static_cast<std::size_t>(i)];
+        for (const Obstacle& ob : sc.obstacles) o.min_obstacle = std::min(o.min_obstacle, clearance(ob, xi, planar));
+        for (int j = i + 1; j < n; ++j) {
+          const Eigen::Vector3d diff = xi - x[static_cast<std::size_t>(j)];
+          o.min_agent = std::min(o.min_agent, planar ? diff.head<2>().norm() : diff.norm());
+          if (sc.adjacency(i, j) != 0 || sc.adjacency(j, i) != 0) o.max_edge = std::max(o.max_edge, diff.norm());
+        }
+      }
+    }
+  return o;
+}
+
+// Issue 5: the Gazebo experiment at the paper's velocity limit (5 m/s) with the input-rate limit
+// (controller.acceleration_limit: 2 m/s^2) and the command ramp with acceleration feed-forward
+// (dynamics.command_ramp_time: 0.1 s), scenarios/gazebo_column_mujoco.yaml. Strict: formation
+// reached, nobody closer than D to another or to the column, no link longer than E, every step
+// optimal, for the kinematic run with the same controller keys and for rigid bodies in both
+// feeds, checked at the records and between them. The printout is docs/dynamics.md's table.
+TEST(RigidBodyExperiments, GazeboColumnAtFiveMetresPerSecondWithRateLimitKeepsDAndE) {
+  const Scenario rb = load_scenario(source_path("scenarios/gazebo_column_mujoco.yaml"));
+  const double d = rb.controller.collision.safety_distance, e = rb.controller.connectivity.max_distance;
+  ASSERT_TRUE(rb.controller.rate_limited());
+  ASSERT_EQ(rb.controller.velocity_max.x(), 5.0);
+  const double a_max = rb.controller.acceleration_max.x();
+  Scenario kin = rb;
+  kin.dynamics.model = "kinematic";
+  kin.dynamics.options_yaml.clear();
+  validate_scenario(kin);
+  Simulator ks(kin);
+  const Trajectory kt = ks.run();
+  struct Run {
+    std::string name;
+    Scenario sc;
+  };
+  const std::vector<Run> runs = {{"kinematic, |u| <= 5, rate-limited", kin},
+                                 {"rigid body, velocity feed, rate-limited", rb},
+                                 {"rigid body, position feed, rate-limited", with_dynamics(rb, "{feed: position, command_ramp_time: 0.1}")}};
+  for (const Run& run : runs) {
+    Simulator s(run.sc);
+    const Trajectory tr = s.run();
+    const Outcome o = outcome_of(run.sc, tr);
+    const auto* plant = dynamic_cast<const MujocoPlant*>(&s.plant());
+    const Dense dn = dense_outcome(run.sc, tr, plant);
+    print(run.name.c_str(), run.sc, o);
+    double peak_speed = 0.0, worst_rate = 0.0;
+    for (int r = 0; r + 1 < tr.records(); ++r)
+      for (int i = 0; i < run.sc.size(); ++i) {
+        peak_speed = std::max(peak_speed, (tr.x(r + 1, i) - tr.x(r, i)).norm() / run.sc.dt);
+        const Eigen::Vector3d prev = r > 0 ? tr.u(r - 1, i) : Eigen::Vector3d::Zero();
+        worst_rate = std::max(worst_rate, (tr.u(r, i) - prev).cwiseAbs().maxCoeff() / run.sc.dt);
+      }
+    std::printf("%-34s between records: min agent %.3f m, min obstacle %.3f m, max edge %.3f m; peak speed %.2f m/s, "
+                "largest command change %.3f m/s^2, max distance from the kinematic run %.3f m\n",
+                "", dn.min_agent, dn.min_obstacle, dn.max_edge, peak_speed, worst_rate, max_deviation(kt, tr));
+    EXPECT_GE(o.converged_record, 0) << run.name << ": formation not reached";
+    EXPECT_LE(o.final_formation_error, run.sc.success.formation_tolerance) << run.name;
+    EXPECT_GE(std::min(o.min_agent, dn.min_agent), d) << run.name << ": two quadcopters closer than D";
+    EXPECT_GE(std::min(o.min_obstacle, dn.min_obstacle), d) << run.name << ": a quadcopter closer than D to the column";
+    EXPECT_LE(std::max(o.max_edge, dn.max_edge), e) << run.name << ": a link longer than E";
+    EXPECT_LE(worst_rate, a_max + 1e-6) << run.name << ": a command change beyond the rate limit";
+    int not_optimal = 0;
+    for (int r = 0; r + 1 < tr.records(); ++r)
+      for (int i = 0; i < run.sc.size(); ++i) not_optimal += tr.s(r, i) != AgentStatus::kOptimal;
+    EXPECT_EQ(not_optimal, 0) << run.name << ": relaxed or fallback steps";
+  }
+}
+
 // Sec. 4.3.1 / Fig. 14-17: three Bebops, the anchor hovering uncontrolled, with a little wind.
 TEST(RigidBodyExperiments, BebopWithHoveringAnchorInLightWind) {
   const Scenario kin = load_scenario(source_path("scenarios/bebop.yaml"));

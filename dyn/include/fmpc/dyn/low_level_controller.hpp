@@ -35,8 +35,9 @@ class LowLevelController {
   void reset();  //!< clears the velocity integral
 
   //! One period dt of the cascade from a velocity setpoint [m/s] (world), heading yaw [rad].
+  //! acceleration_ff [m/s^2]: the setpoint's known slope, added to the velocity loop's output.
   LowLevelOutput update(const VehicleState& seen, const Eigen::Vector3d& velocity_setpoint,
-                        double yaw = 0.0);
+                        double yaw = 0.0, const Eigen::Vector3d& acceleration_ff = Eigen::Vector3d::Zero());
 
   //! Position loop in front of update(): v_sp = K_p (p_ref - p) + v_ff, bounded per axis.
   Eigen::Vector3d position_loop(const VehicleState& seen, const Eigen::Vector3d& position_ref,

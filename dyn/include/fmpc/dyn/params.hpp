@@ -83,6 +83,11 @@ struct SwarmSettings {
   bool position_feedforward = true;   //!< kPosition: add the commanded velocity to the position
                                       //!< loop's output (false: a pose-only reference, as RotorS
                                       //!< given only a pose)
+  //! Command shaping (issue 5): 0 holds each command as a step (the default). > 0: within each
+  //! period the command signal moves linearly from the previous command to the new one over
+  //! this time [s] (then holds), and its slope goes to the velocity loop as acceleration
+  //! feed-forward. Pairs with the MPC's acceleration_limit (slopes within the vehicle's reach).
+  double command_ramp_time = 0.0;
   double physics_dt = 0.001;          //!< MuJoCo time step [s]
   double control_dt = 0.002;          //!< low-level controller period, multiple of physics_dt [s]
   double reference_period = 0.01;     //!< T_r, kPosition Euler integration [s], multiple of physics_dt

@@ -91,7 +91,11 @@ class RigidBodySwarm {
   double time_ = 0.0;
   int body_id_ = 0, qpos_adr_ = 0, qvel_adr_ = 0, act_adr_ = 0, ctrl_adr_ = 0;  //!< in each data
   std::vector<bool> hold_;
+  void shape_commands();     //!< command_ramp_time: signal_ and slope_ at the current time
   Eigen::Matrix3Xd positions_, velocities_, position_refs_, hold_positions_, commands_;
+  Eigen::Matrix3Xd previous_commands_;  //!< the shaped signal at the start of this period
+  Eigen::Matrix3Xd signal_, slope_;     //!< shaped command now [m/s] and its slope [m/s^2]
+  long period_start_ = 0;               //!< physics step at which the current commands arrived
   Eigen::Matrix4Xd attitudes_, rotor_thrusts_;
   Eigen::Vector3d gust_ = Eigen::Vector3d::Zero();
   std::mt19937_64 rng_;

@@ -37,6 +37,10 @@ class MujocoPlant final : public Plant {
   int records() const { return records_; }           //!< steps recorded since reset (0 = initial state)
   //! Recorded state of record r: position (3 x N), attitude (4 x N), rotor thrusts (4 x N).
   void recorded(int r, Eigen::Matrix3Xd& position, Eigen::Matrix4Xd& attitude, Eigen::Matrix4Xd& thrust) const;
+  //! Recorded true velocity of quadcopter i at record r [m/s].
+  Eigen::Vector3d recorded_velocity(int r, int i) const {
+    return log_.col(static_cast<Eigen::Index>(r) * swarm_.size() + i).segment<3>(11);
+  }
   //! Counts of dyn::StepStatus over the run (index = status).
   const std::vector<int>& status_counts() const { return status_counts_; }
 
