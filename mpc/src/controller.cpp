@@ -1036,6 +1036,10 @@ bool Controller::Impl::solve_screened(bool relaxed, bool screen, int& iterations
     if (guess_pending) {
       propose_guess(relaxed);
       warm = !warm_guess.empty();
+    } else if (warm && s.fast_path) {
+      // The rows just appended are violated at the last pass's optimum: its active set plus them
+      // is checked as a whole first (one reduced KKT solve), as a guess.
+      solver.set_warm_start(solver.active_set());
     }
     if (relaxed)
       for (int r = 0; r < m_sel; ++r) assign_slot(r, sel_group[r]);

@@ -49,6 +49,11 @@ constexpr double kDependent = 1e-12;
 constexpr double kPivot = 1e-13;
 //! |H - H'| <= kSymmetry max|H| entrywise, else invalid input.
 constexpr double kSymmetry = 1e-8;
+//! Guessed working sets: primal-dual active-set rounds before the dual method takes over.
+constexpr int kGuessRounds = 4;
+//! A Schur-complement pivot below this fraction of its diagonal entry: the guessed rows are
+//! (nearly) dependent, the guess is abandoned.
+constexpr double kGuessPivot = 1e-12;
 
 //! Givens rotation (c, s) with c a + s b = h, -s a + c b = 0.
 inline void givens(double a, double b, double& c, double& s) {
@@ -109,6 +114,14 @@ struct Solver::Impl {
   std::vector<ActiveConstraint> active_out;  // (capacity max_n)
   std::vector<ActiveConstraint> warm;        // (capacity max_n)
 
+  // A working set given by set_warm_start(), checked as a whole before the dual method starts.
+  bool guess_given = false;
+  std::vector<signed char> side;   // (max_n) 0 free, -1 at its lower bound, +1 at its upper bound
+  std::vector<int> freev, grows;   // (max_n) free variables, guessed rows
+  std::vector<char> in_guess;      // (max_m) rows in grows
+  MatrixXd Kf, W, Sm, LFt;         // (max_n x max_n) H_FF and its factor, L_FF^-1 A_RF', Schur complement, rows F of L
+  VectorXd gv, lam;                // (max_n)
+
   Impl(int nmax, int mmax, Settings st)
       : max_n(nmax), max_m(mmax), settings(st),
         L(MatrixXd::Zero(nmax, nmax)), J0(MatrixXd::Zero(nmax, nmax)),
@@ -117,9 +130,208 @@ struct Solver::Impl {
         u(VectorXd::Zero(nmax + 1)), x(VectorXd::Zero(nmax)), x0(VectorXd::Zero(nmax)),
         d(VectorXd::Zero(nmax)), z(VectorXd::Zero(nmax)), r(VectorXd::Zero(nmax)),
         tmp(VectorXd::Zero(nmax)), s(VectorXd::Zero(mmax)), rownorm(VectorXd::Zero(mmax)),
-        bmu(VectorXd::Zero(nmax)), x_out(VectorXd::Zero(0)), bound_out(VectorXd::Zero(0)) {
+        bmu(VectorXd::Zero(nmax)), x_out(VectorXd::Zero(0)), bound_out(VectorXd::Zero(0)),
+        side(static_cast<size_t>(nmax), 0), freev(static_cast<size_t>(nmax), 0), grows(static_cast<size_t>(nmax), 0),
+        in_guess(static_cast<size_t>(mmax), 0), Kf(MatrixXd::Zero(nmax, nmax)), W(MatrixXd::Zero(nmax, nmax)),
+        Sm(MatrixXd::Zero(nmax, nmax)), LFt(MatrixXd::Zero(nmax, nmax)), gv(VectorXd::Zero(nmax)),
+        lam(VectorXd::Zero(nmax)) {
     active_out.reserve(static_cast<size_t>(nmax));
     warm.reserve(static_cast<size_t>(nmax));
+  }
+
+  // ---- guessed working sets ----
+  //! The optimum of the equality-constrained problem on the working set (side, grows[0..nr)):
+  //! fixed variables at their bounds, guessed rows as equalities, by the reduced KKT system with
+  //! the fixed variables eliminated: H_FF x_F + A_RF' lam = -(f_F + H_FB x_B), A_RF x_F =
+  //! b_R - A_RB x_B, solved through the Schur complement S = A_RF H_FF^-1 A_RF' (both by an
+  //! in-place Cholesky; H_FF = L_F L_F' from the prepared factor). x gets the point, lam the row
+  //! multipliers. False if the rows are (nearly) dependent.
+  bool guess_kkt(int nr) {
+    int nf = 0;
+    for (int i = 0; i < n; ++i) {
+      if (side[static_cast<size_t>(i)] == 0) {
+        freev[static_cast<size_t>(nf++)] = i;
+        x(i) = 0.0;
+      } else {
+        x(i) = side[static_cast<size_t>(i)] < 0 ? (*lb_)(i) : (*ub_)(i);
+      }
+    }
+    if (nr > nf) return false;
+    // H x_B = L (L' x_B).
+    tmp.head(n).noalias() = L.topLeftCorner(n, n).triangularView<Eigen::Lower>().transpose() * x.head(n);
+    z.head(n).noalias() = L.topLeftCorner(n, n).triangularView<Eigen::Lower>() * tmp.head(n);
+    if (nf > 0) {
+      // Rows F of L as columns (contiguous dots), H_FF = L_F L_F' (lower triangle).
+      for (int a = 0; a < nf; ++a) {
+        const int fa = freev[static_cast<size_t>(a)];
+        LFt.col(a).head(fa + 1) = L.row(fa).head(fa + 1).transpose();
+        gv(a) = (*f_)(fa) + z(fa);
+      }
+      for (int a = 0; a < nf; ++a) {
+        const int fa = freev[static_cast<size_t>(a)];
+        for (int b = 0; b <= a; ++b) {
+          const int len = std::min(fa, freev[static_cast<size_t>(b)]) + 1;
+          Kf(a, b) = LFt.col(a).head(len).dot(LFt.col(b).head(len));
+        }
+      }
+      Eigen::Ref<MatrixXd> Kb = Kf.topLeftCorner(nf, nf);
+      Eigen::LLT<Eigen::Ref<MatrixXd>> llt_f(Kb);
+      if (llt_f.info() != Eigen::Success) return false;
+    }
+    const auto Lf = Kf.topLeftCorner(nf, nf).triangularView<Eigen::Lower>();
+    // u1 = L_FF^-1 g_F (kept in gv).
+    Lf.solveInPlace(gv.head(nf));
+    if (nr > 0) {
+      for (int k = 0; k < nr; ++k) {
+        const int j = grows[static_cast<size_t>(k)];
+        for (int a = 0; a < nf; ++a) W(a, k) = (*A_)(j, freev[static_cast<size_t>(a)]);
+        // c_r = b_j - a_j' x_B (x is zero on F).
+        lam(k) = (*b_)(j) - A_->row(j).dot(x.head(n));
+      }
+      auto Wb = W.topLeftCorner(nf, nr);
+      Lf.solveInPlace(Wb);  // W = L_FF^-1 A_RF'
+      for (int k = 0; k < nr; ++k)
+        for (int c = 0; c <= k; ++c) Sm(k, c) = W.col(k).head(nf).dot(W.col(c).head(nf));
+      for (int k = 0; k < nr; ++k) {
+        if (!(Sm(k, k) > 0.0)) return false;
+        tmp(k) = Sm(k, k);
+      }
+      Eigen::Ref<MatrixXd> Sb = Sm.topLeftCorner(nr, nr);
+      Eigen::LLT<Eigen::Ref<MatrixXd>> llt_s(Sb);
+      if (llt_s.info() != Eigen::Success) return false;
+      for (int k = 0; k < nr; ++k)
+        if (!(Sm(k, k) * Sm(k, k) > kGuessPivot * tmp(k))) return false;
+      // S lam = -(c + W' u1).
+      for (int k = 0; k < nr; ++k) lam(k) = -(lam(k) + W.col(k).head(nf).dot(gv.head(nf)));
+      const auto Ls = Sm.topLeftCorner(nr, nr).triangularView<Eigen::Lower>();
+      Ls.solveInPlace(lam.head(nr));
+      Ls.transpose().solveInPlace(lam.head(nr));
+      // x_F = -L_FF^-T (u1 + W lam).
+      gv.head(nf).noalias() += W.topLeftCorner(nf, nr) * lam.head(nr);
+    }
+    Lf.transpose().solveInPlace(gv.head(nf));
+    for (int a = 0; a < nf; ++a) x(freev[static_cast<size_t>(a)]) = -gv(a);
+    return x.head(n).allFinite() && lam.head(nr).allFinite();
+  }
+
+  //! Primal-dual active-set rounds from the working set given by set_warm_start(): the
+  //! equality-constrained optimum on the set (guess_kkt), then every KKT condition is checked
+  //! with the tolerances of the dual method: rows and bounds violated join the set, multipliers
+  //! below zero leave it, at most kGuessRounds times. True when all conditions hold: x is then
+  //! the optimum (unique, H being positive definite) and act/u/q its active set; false leaves
+  //! the state as after the unconstrained start (x = x0, q = 0).
+  bool try_guess() {
+    const double tol = settings.tolerance;
+    int nr = 0;
+    std::fill(side.begin(), side.begin() + n, static_cast<signed char>(0));
+    for (const ActiveConstraint& c : warm) {
+      const int id = encode(c);
+      if (id < 0) continue;
+      if (id < m) {
+        if (!in_guess[static_cast<size_t>(id)] && nr < n) {
+          in_guess[static_cast<size_t>(id)] = 1;
+          grows[static_cast<size_t>(nr++)] = id;
+        }
+      } else if (id < m + n) {
+        side[static_cast<size_t>(id - m)] = -1;
+      } else {
+        side[static_cast<size_t>(id - m - n)] = 1;
+      }
+    }
+    bool ok = false;
+    int changes = 0;
+    for (int round = 0; round < kGuessRounds && !ok; ++round) {
+      if (!guess_kkt(nr)) break;
+      // Multipliers: rows lam, bounds from stationarity g = Hx + f + A_R' lam (lower: u = g_i,
+      // upper: u = -g_i), all >= 0.
+      tmp.head(n).noalias() = L.topLeftCorner(n, n).triangularView<Eigen::Lower>().transpose() * x.head(n);
+      z.head(n).noalias() = L.topLeftCorner(n, n).triangularView<Eigen::Lower>() * tmp.head(n);
+      z.head(n) += *f_;
+      for (int k = 0; k < nr; ++k) z.head(n) += lam(k) * A_->row(grows[static_cast<size_t>(k)]).transpose();
+      double umax = 0.0;
+      for (int k = 0; k < nr; ++k) umax = std::max(umax, std::abs(lam(k)));
+      for (int i = 0; i < n; ++i)
+        if (side[static_cast<size_t>(i)] != 0) umax = std::max(umax, std::abs(z(i)));
+      const double dtol = tol * (1.0 + umax);
+      bool changed = false;
+      int keep = 0;
+      for (int k = 0; k < nr; ++k) {
+        const int j = grows[static_cast<size_t>(k)];
+        if (lam(k) < -dtol) {
+          in_guess[static_cast<size_t>(j)] = 0;
+          changed = true;
+          ++changes;
+          continue;
+        }
+        grows[static_cast<size_t>(keep)] = j;
+        lam(keep++) = lam(k);
+      }
+      nr = keep;
+      for (int i = 0; i < n; ++i) {
+        const signed char sd = side[static_cast<size_t>(i)];
+        if ((sd < 0 && z(i) < -dtol) || (sd > 0 && -z(i) < -dtol)) {
+          side[static_cast<size_t>(i)] = 0;
+          changed = true;
+          ++changes;
+        }
+      }
+      // Primal: free variables within their bounds, rows outside the set satisfied.
+      const double xinf = x.head(n).lpNorm<Eigen::Infinity>();
+      for (int i = 0; i < n; ++i) {
+        if (side[static_cast<size_t>(i)] != 0) continue;
+        const double l = (*lb_)(i), h = (*ub_)(i);
+        if (l - x(i) > tol * (1.0 + std::max(std::abs(l), xinf))) {
+          side[static_cast<size_t>(i)] = -1;
+          changed = true;
+          ++changes;
+        } else if (x(i) - h > tol * (1.0 + std::max(std::abs(h), xinf))) {
+          side[static_cast<size_t>(i)] = 1;
+          changed = true;
+          ++changes;
+        }
+      }
+      if (m > 0) s.head(m).noalias() = (*A_) * x.head(n);
+      for (int j = 0; j < m; ++j) {
+        if (in_guess[static_cast<size_t>(j)]) continue;
+        const double v = s(j) - (*b_)(j);
+        if (v <= 0.0) continue;
+        const double nrm = row_norm(j);
+        const bool viol = nrm == 0.0 ? v > tol * (1.0 + std::abs((*b_)(j)))
+                                     : v / nrm > tol * (1.0 + std::max(std::abs((*b_)(j)) / nrm, xinf));
+        if (!viol) continue;
+        changed = true;
+        ++changes;
+        if (nrm == 0.0 || nr >= n) continue;  // cannot join: the next round fails or the set is full
+        in_guess[static_cast<size_t>(j)] = 1;
+        grows[static_cast<size_t>(nr++)] = j;
+      }
+      ok = !changed;
+    }
+    if (ok) {
+      // Accept: the active set with its multipliers, in the solver's internal form.
+      q = 0;
+      for (int i = 0; i < n; ++i) {
+        const signed char sd = side[static_cast<size_t>(i)];
+        if (sd == 0) continue;
+        const int id = sd < 0 ? m + i : m + n + i;
+        act[static_cast<size_t>(q)] = id;
+        u(q) = std::max(0.0, sd < 0 ? z(i) : -z(i));
+        is_active[static_cast<size_t>(id)] = 1;
+        ++q;
+      }
+      for (int k = 0; k < nr; ++k) {
+        const int j = grows[static_cast<size_t>(k)];
+        act[static_cast<size_t>(q)] = j;
+        u(q) = std::max(0.0, lam(k));
+        is_active[static_cast<size_t>(j)] = 1;
+        ++q;
+      }
+      iterations = changes;
+    } else {
+      x.head(n) = x0.head(n);
+    }
+    for (int k = 0; k < nr; ++k) in_guess[static_cast<size_t>(grows[static_cast<size_t>(k)])] = 0;
+    return ok;
   }
 
   // ---- constraint access (internal >= form) ----
@@ -495,6 +707,12 @@ struct Solver::Impl {
       }
       s_current = true;
     }
+    const bool guess = guess_given;
+    guess_given = false;
+    if (warm_flag && guess && !warm.empty()) {
+      if (try_guess()) return finish(Status::kOptimal);
+      s_current = false;
+    }
     if (warm_flag && !warm.empty()) {
       warm_start();
       s_current = false;
@@ -587,9 +805,10 @@ Status Solver::prepare(const MatRef& H) {
   return st;
 }
 Status Solver::prepare_factor(const MatRef& L) {
+  // J0 = L^-T is formed by the first solve that adds a constraint (none if the unconstrained
+  // optimum or a guessed working set is the answer: those need L only).
   const Status st = impl_->prepare_l(L);
   if (st != Status::kOptimal) impl_->fail(st, -1);
-  else impl_->invert_factor();
   return st;
 }
 Status Solver::solve_prepared(const VecRef& f, const VecRef& lb, const VecRef& ub, const MatRef& A, const VecRef& b,
@@ -598,6 +817,7 @@ Status Solver::solve_prepared(const VecRef& f, const VecRef& lb, const VecRef& u
 }
 
 void Solver::set_warm_start(std::span<const ActiveConstraint> active) {
+  impl_->guess_given = true;
   impl_->warm.clear();
   for (const ActiveConstraint& c : active) {
     if (static_cast<int>(impl_->warm.size()) >= impl_->max_n) break;

@@ -79,6 +79,9 @@ TEST(QpSolverNoAlloc, SolveDoesNotAllocate) {
       if (solver.prepare(kp.p.H) != Status::kOptimal) ADD_FAILURE();
       if (solver.solve_prepared(kp.p.f, kp.p.lb, kp.p.ub, kp.p.A, kp.p.b, true) != Status::kOptimal) ADD_FAILURE();
       active += solver.active_count();
+      // A guessed working set (set_warm_start): its reduced KKT check and the rounds after it.
+      solver.set_warm_start(solver.active_set());
+      if (solver.solve_prepared(kp.p.f, kp.p.lb, kp.p.ub, kp.p.A, kp.p.b, true) != Status::kOptimal) ADD_FAILURE();
     }
     // Sizes that change from solve to solve (for example slack variables entering) allocate nothing.
     for (int t = 0; t < 20; ++t) {

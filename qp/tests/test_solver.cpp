@@ -276,6 +276,69 @@ TEST(QpSolver, WarmStartMatchesCold) {
   EXPECT_LT((cold.x() - warm.x()).norm(), 1e-8 * (1.0 + cold.x().norm()));
 }
 
+TEST(QpSolver, GuessedWorkingSetIsCheckedAsAWhole) {
+  // set_warm_start(S) then a warm solve: S is first checked as a whole (reduced KKT system with
+  // the bound variables eliminated, then primal-dual rounds). The oracle is the cold solve: same
+  // x whatever the guess. The exact active set is accepted at once (no dual iteration: at most
+  // the changes the rounds made); a neighbouring problem's set, random subsets and supersets
+  // (dependent rows) give the cold solution too.
+  std::mt19937_64 rng(test_seed(19));
+  std::uniform_real_distribution<double> uni(0.0, 1.0);
+  std::normal_distribution<double> g;
+  Solver cold(40, 120), warm(40, 120);
+  int exact_at_once = 0, tried = 0;
+  for (int t = 0; t < 300; ++t) {
+    const int n = 2 + t % 39, m = 5 + (7 * t) % 110;
+    Problem p;
+    if (t % 2 == 0) {
+      p = random_problem(n, m, std::pow(10.0, 5 * uni(rng)), rng);
+    } else {
+      KnownOptions o;
+      o.n = n;
+      o.m = m;
+      o.active_fraction = 0.6;
+      o.bound_active_fraction = 0.4;
+      o.degenerate_fraction = 0.2;
+      o.parallel_fraction = 0.1;
+      p = known_problem(o, rng).p;
+    }
+    ASSERT_EQ(solve(cold, p), Status::kOptimal) << t;
+    const std::vector<ActiveConstraint> exact(cold.active_set().begin(), cold.active_set().end());
+    const double scale = 1.0 + cold.x().lpNorm<Eigen::Infinity>();
+    // 1. The exact set.
+    warm.set_warm_start(exact);
+    ASSERT_EQ(solve(warm, p, true), Status::kOptimal) << t;
+    EXPECT_LT((warm.x() - cold.x()).lpNorm<Eigen::Infinity>(), 1e-8 * scale) << t;
+    EXPECT_LT(kkt(p, warm).max(), 1e-8) << t;
+    ++tried;
+    exact_at_once += warm.iterations() == 0;
+    // 2. Random subsets and supersets of it (extra rows, opposite bounds).
+    for (int k = 0; k < 3; ++k) {
+      std::vector<ActiveConstraint> guess;
+      for (const auto& c : exact)
+        if (uni(rng) < 0.7) guess.push_back(c);
+      for (int e = 0; e < 3; ++e) {
+        if (uni(rng) < 0.5) guess.push_back({ActiveConstraint::Kind::kRow, static_cast<int>(uni(rng) * m)});
+        else guess.push_back({uni(rng) < 0.5 ? ActiveConstraint::Kind::kLower : ActiveConstraint::Kind::kUpper,
+                              static_cast<int>(uni(rng) * n)});
+      }
+      warm.set_warm_start(guess);
+      ASSERT_EQ(solve(warm, p, true), Status::kOptimal) << t;
+      EXPECT_LT((warm.x() - cold.x()).lpNorm<Eigen::Infinity>(), 1e-8 * scale) << t << " guess " << k;
+    }
+    // 3. The set of this problem for a neighbouring one (as from the previous MPC step).
+    Problem q = p;
+    q.f += 0.05 * Eigen::VectorXd::NullaryExpr(n, [&] { return g(rng); }).cwiseProduct(p.H.diagonal());
+    ASSERT_EQ(solve(cold, q), Status::kOptimal) << t;
+    warm.set_warm_start(exact);
+    ASSERT_EQ(solve(warm, q, true), Status::kOptimal) << t;
+    EXPECT_LT((warm.x() - cold.x()).lpNorm<Eigen::Infinity>(), 1e-8 * (1.0 + cold.x().lpNorm<Eigen::Infinity>())) << t;
+    EXPECT_LT(kkt(q, warm).max(), 1e-8) << t;
+  }
+  std::printf("exact working set accepted at once in %d of %d problems\n", exact_at_once, tried);
+  EXPECT_GT(exact_at_once, tried * 8 / 10);
+}
+
 TEST(QpSolver, PreparedFactorMatchesPlainSolve) {
   std::mt19937_64 rng(test_seed(17));
   Solver a(30, 60), b(30, 60), c(30, 60);

@@ -84,7 +84,8 @@ class Solver {
   //! Allocates nothing; O(n^3).
   Status prepare(const Eigen::Ref<const Eigen::MatrixXd>& H);
   //! Same as prepare(H) with H = L L' given by its lower-triangular Cholesky factor L (n x n);
-  //! the strict upper triangle of L is ignored. O(n^3) for the inverse factor.
+  //! the strict upper triangle of L is ignored. O(n^2): the inverse factor (O(n^3)) is formed
+  //! by the first solve that needs it, and kept for the later ones.
   Status prepare_factor(const Eigen::Ref<const Eigen::MatrixXd>& L);
   //! Solves the QP with the Hessian given to the last prepare(), prepare_factor() or solve().
   //! f (n) with n the prepared size, other arguments as for solve(). kInvalidInput if nothing
@@ -95,7 +96,12 @@ class Solver {
 
   //! Replaces the working set that the next warm-started solve tries first (for example the
   //! previous step's set shifted by one step). At most max_n entries are kept; entries out of
-  //! range or linearly dependent in the next problem are skipped.
+  //! range or linearly dependent in the next problem are skipped. The next warm-started solve
+  //! first checks the set as a whole: the equality-constrained optimum on it (bounds eliminated,
+  //! one reduced KKT solve) and every KKT condition, with up to 4 primal-dual active-set rounds
+  //! (violated rows and bounds join, negative multipliers leave); if they hold, that is the
+  //! optimum and the solve returns at once (iterations() = the changes made). Otherwise the dual
+  //! method starts from the set as before. Either way the result is the optimum of the QP.
   void set_warm_start(std::span<const ActiveConstraint> active);
 
   const Eigen::VectorXd& x() const;                 //!< primal solution (n)
