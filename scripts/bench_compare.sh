@@ -3,43 +3,64 @@
 #
 #   scripts/bench_compare.sh REV [step|swarm|both] [extra fmpc bench args...]
 #
-# Builds REV (fresh clone into a temporary folder, release preset, only the fmpc target) and the
-# working tree, then runs `fmpc bench <kind> --json` for each, alternating A/B/A/B so that machine
-# noise hits both alike, and prints new/old ratios of every figure (< 1 is faster for times,
-# > 1 is better for the real-time factor). Run it before merging performance work, for example:
+# REV is any revision of this repository (main, HEAD~3, a commit id). The script builds REV
+# (a clone checked out at that commit, in build/compare-old/<commit>, kept for the next call) and
+# the working tree as it is, uncommitted changes included (build/compare), both with the release
+# preset's flags and only the `fmpc` target, then runs `fmpc bench <kind> --json` for each,
+# alternating old/new/old/new so that machine noise hits both alike, and prints the median of
+# the two runs of each figure and the ratio new/old (< 1 is faster for times; > 1 is better for
+# realtime_factor). Extra arguments go to every `fmpc bench` call, so with `both` give only
+# options that both benchmarks accept. Examples (docs/simulation.md, "Comparing revisions"):
 #   scripts/bench_compare.sh main step
+#   scripts/bench_compare.sh HEAD~3 swarm --agents 100,1000 --steps 50
+# The first call builds two trees (minutes on two cores); later calls rebuild incrementally.
+# Timing figures are ratios of the same run: report `uptime` beside them.
 set -euo pipefail
-rev=${1:?usage: bench_compare.sh REV [step|swarm|both] [args...]}
+usage="usage: bench_compare.sh REV [step|swarm|both] [extra fmpc bench args...]"
+rev=${1:?$usage}
 kind=${2:-step}
-shift $(( $# >= 2 ? 2 : 1 ))
+case "$kind" in
+  step | swarm | both) ;;
+  *) echo "bench_compare: unknown benchmark '$kind' ($usage)" >&2; exit 2 ;;
+esac
+shift $(($# >= 2 ? 2 : 1))
 root=$(cd "$(dirname "$0")/.." && pwd)
+commit=$(git -C "$root" rev-parse --verify -q "$rev^{commit}") || { echo "bench_compare: unknown revision '$rev'" >&2; exit 2; }
+old=$root/build/compare-old/$commit
+new=$root/build/compare
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 
-echo "bench_compare: building $rev in $tmp/old" >&2
-git -C "$root" rev-parse --verify -q "$rev^{commit}" >/dev/null || { echo "bench_compare: unknown revision '$rev'" >&2; exit 2; }
-git clone -q "$root" "$tmp/old"
-git -C "$tmp/old" checkout -q "$rev"
-for dir in "$tmp/old" "$root"; do
-  cmake -S "$dir" -B "$dir/build/compare" -G Ninja -DCMAKE_BUILD_TYPE=Release -DFMPC_BUILD_TESTS=OFF \
-        -DFMPC_BUILD_BENCHMARKS=OFF >/dev/null
-  cmake --build "$dir/build/compare" --target fmpc -j2 >/dev/null
+if [ ! -d "$old/.git" ]; then
+  echo "bench_compare: cloning $rev ($commit) into $old" >&2
+  rm -rf "$old"
+  mkdir -p "$(dirname "$old")"
+  git clone -q --no-checkout "$root" "$old"
+  git -C "$old" checkout -q --detach "$commit"
+fi
+# The release preset's flags (CMakePresets.json), without tests and benchmark programs.
+for dir in "$old" "$root"; do
+  bin=$dir/build/compare; [ "$dir" = "$root" ] && bin=$new
+  echo "bench_compare: building $bin" >&2
+  cmake -S "$dir" -B "$bin" -G Ninja -DCMAKE_BUILD_TYPE=Release "-DCMAKE_CXX_FLAGS_RELEASE=-O3 -DNDEBUG -march=x86-64-v2" \
+        -DFMPC_BUILD_TESTS=OFF -DFMPC_BUILD_BENCHMARKS=OFF >"$tmp/configure.log" 2>&1 || { cat "$tmp/configure.log" >&2; exit 1; }
+  cmake --build "$bin" --target fmpc -j2 >"$tmp/build.log" 2>&1 || { tail -40 "$tmp/build.log" >&2; exit 1; }
 done
 
 kinds=("$kind")
 [ "$kind" = both ] && kinds=(step swarm)
+echo "bench_compare: load before: $(uptime)"
 for k in "${kinds[@]}"; do
   for round in 1 2; do
     for side in old new; do
-      dir=$root; [ $side = old ] && dir=$tmp/old
-      "$dir/build/compare/apps/fmpc" bench "$k" --json "$tmp/$k-$side-$round.json" "$@" >/dev/null
+      bin=$new; [ $side = old ] && bin=$old/build/compare
+      "$bin/apps/fmpc" bench "$k" --json "$tmp/$k-$side-$round.json" "$@" >"$tmp/$k-$side-$round.txt" ||
+        { cat "$tmp/$k-$side-$round.txt" >&2; echo "bench_compare: fmpc bench $k failed ($side)" >&2; exit 1; }
     done
   done
   /usr/bin/python3 - "$tmp" "$k" "$rev" <<'PY'
 import json, sys, statistics
 tmp, kind, rev = sys.argv[1:]
-def load(side):
-    return [json.load(open(f"{tmp}/{kind}-{side}-{r}.json")) for r in (1, 2)]
 def flatten(d, prefix=""):
     out = {}
     if isinstance(d, dict):
@@ -47,21 +68,26 @@ def flatten(d, prefix=""):
             out.update(flatten(v, f"{prefix}.{k}" if prefix else k))
     elif isinstance(d, list):
         for i, v in enumerate(d):
-            key = f"{prefix}[{v.get('agents', i)}]" if isinstance(v, dict) else f"{prefix}[{i}]"
-            out.update(flatten({kk: vv for kk, vv in v.items() if kk != 'agents'} if isinstance(v, dict) else v, key))
+            if isinstance(v, dict):
+                key = f"{prefix}[{v.get('agents', i)}]"
+                out.update(flatten({kk: vv for kk, vv in v.items() if kk != 'agents'}, key))
+            else:
+                out.update(flatten(v, f"{prefix}[{i}]"))
+    elif isinstance(d, bool):
+        pass
     elif isinstance(d, (int, float)):
         out[prefix] = float(d)
     return out
-old = [flatten(x) for x in load("old")]
-new = [flatten(x) for x in load("new")]
-print(f"{kind}: working tree vs {rev} (median of 2 alternating runs each)")
+runs = {side: [flatten(json.load(open(f"{tmp}/{kind}-{side}-{r}.json"))) for r in (1, 2)] for side in ("old", "new")}
+print(f"{kind}: working tree (new) vs {rev} (old), median of 2 alternating runs each")
 print(f"{'figure':40s} {'old':>12s} {'new':>12s} {'new/old':>8s}")
-for key in sorted(old[0]):
-    if key not in new[0]:
+for key in sorted(runs["old"][0]):
+    if not all(key in x for x in runs["old"] + runs["new"]):
         continue
-    o = statistics.median(x[key] for x in old)
-    n = statistics.median(x[key] for x in new)
-    ratio = n / o if o else float('nan')
-    print(f"{key:40s} {o:12.3f} {n:12.3f} {ratio:8.3f}")
+    o = statistics.median(x[key] for x in runs["old"])
+    n = statistics.median(x[key] for x in runs["new"])
+    ratio = f"{n / o:8.3f}" if o else f"{'-':>8s}"
+    print(f"{key:40s} {o:12.3f} {n:12.3f} {ratio}")
 PY
 done
+echo "bench_compare: load after: $(uptime)"

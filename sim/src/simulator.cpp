@@ -124,14 +124,18 @@ class Workers {
 struct Agent {
   std::unique_ptr<Controller> controller;       //!< null when not controlled
   std::vector<int> neighbours;                  //!< N_i, increasing ids
-  std::vector<AgentMessage> inbox;              //!< (|N_i|) this step's messages
-  std::vector<SensedAgent> sensed;              //!< (<= max_sensed) this step's sensed quadcopters
-  std::vector<Obstacle> obstacles;              //!< (<= max_obstacles) seen this step (finite sensing radius)
 };
 
-struct Scratch {
+//! One worker's buffers for the quadcopter it is computing: the controller input is assembled
+//! here, not in per-quadcopter buffers, so it stays in the worker's cache from one quadcopter to
+//! the next (a 1000-quadcopter swarm otherwise touches ~1000 cold inboxes per step). Aligned to
+//! a cache line: the vectors' end pointers of two workers never share one (false sharing).
+struct alignas(64) Scratch {
+  std::vector<AgentMessage> inbox;                 //!< (|N_i|) messages, capacity the largest |N_i|
+  std::vector<SensedAgent> sensed;                 //!< (<= max_sensed) sensed quadcopters
+  std::vector<Obstacle> obstacles;                 //!< (<= max_obstacles) seen (finite sensing radius)
   std::vector<std::pair<double, int>> candidates;  //!< (distance, id), sized n
-  std::vector<std::pair<double, int>> obstacles;   //!< (clearance, index), sized to the obstacles
+  std::vector<std::pair<double, int>> seen;        //!< (clearance, obstacle index), sized to the obstacles
 };
 
 }  // namespace
@@ -158,7 +162,8 @@ struct Simulator::Impl {
   double obstacle_reach = 0.0;                 //!< [m] largest centre-to-surface extent in x-y
   bool filter_obstacles = false;
   Workers workers;
-  std::atomic<int> next{0};
+  alignas(64) std::atomic<int> next{0};  //!< next quadcopter to compute; its own cache line
+  char pad_[64 - sizeof(std::atomic<int>)] = {};  //!< keeps the fields below off that line
   int k = 0;
   int settled = 0;
   bool finished = false;
@@ -185,9 +190,11 @@ struct Simulator::Impl {
       return;
     }
     // Messages of the graph neighbours, positions with this receiver's noise.
+    auto& inbox = scr.inbox;
+    inbox.resize(a.neighbours.size());  // capacity reserved at setup
     for (size_t m = 0; m < a.neighbours.size(); ++m) {
       const int j = a.neighbours[m];
-      AgentMessage& dst = a.inbox[m];
+      AgentMessage& dst = inbox[m];
       dst.id = j;
       dst.stamp = t();
       dst.position = noisy(i, j, x[j]);
@@ -213,23 +220,24 @@ struct Simulator::Impl {
     }
     const size_t keep = std::min(cand.size(), static_cast<size_t>(sc.controller.max_sensed));
     std::partial_sort(cand.begin(), cand.begin() + static_cast<std::ptrdiff_t>(keep), cand.end());
-    a.sensed.resize(keep);  // capacity reserved at setup
+    auto& sensed = scr.sensed;
+    sensed.resize(keep);  // capacity reserved at setup
     for (size_t s = 0; s < keep; ++s) {
       const int j = cand[s].second;
       // A neighbour's sensed position is its message's (one noisy observation per step).
       const auto it = std::lower_bound(a.neighbours.begin(), a.neighbours.end(), j);
-      a.sensed[s] = SensedAgent{j, it != a.neighbours.end() && *it == j ? a.inbox[static_cast<size_t>(it - a.neighbours.begin())].position
-                                                                         : noisy(i, j, x[j])};
+      sensed[s] = SensedAgent{j, it != a.neighbours.end() && *it == j ? inbox[static_cast<size_t>(it - a.neighbours.begin())].position
+                                                                      : noisy(i, j, x[j])};
     }
 
     StepInput in;
     in.time = t();
     in.position = x[i];
-    in.messages = a.inbox;
-    in.sensed = a.sensed;
+    in.messages = inbox;
+    in.sensed = sensed;
     in.obstacles = sc.obstacles;
     if (filter_obstacles) {  // obstacles within the sensing radius only, nearest first
-      auto& oc = scr.obstacles;
+      auto& oc = scr.seen;
       oc.clear();
       auto see = [&](int o) {
         const double c = clearance(sc.obstacles[o], x[i], planar);
@@ -242,9 +250,9 @@ struct Simulator::Impl {
       }
       const size_t keep_o = std::min(oc.size(), static_cast<size_t>(sc.controller.max_obstacles));
       std::partial_sort(oc.begin(), oc.begin() + static_cast<std::ptrdiff_t>(keep_o), oc.end());
-      a.obstacles.resize(keep_o);
-      for (size_t o = 0; o < keep_o; ++o) a.obstacles[o] = sc.obstacles[oc[o].second];
-      in.obstacles = a.obstacles;
+      scr.obstacles.resize(keep_o);
+      for (size_t o = 0; o < keep_o; ++o) scr.obstacles[o] = sc.obstacles[oc[o].second];
+      in.obstacles = scr.obstacles;
     }
     if (opt.observer) opt.observer(i, in);
     const StepOutput& out = a.controller->step(in);
@@ -265,7 +273,7 @@ struct Simulator::Impl {
   void pass() {
     next.store(0, std::memory_order_relaxed);
     auto job = [this](int w) {
-      constexpr int kChunk = 8;
+      constexpr int kChunk = 16;  // per-quadcopter outputs of two workers rarely share a cache line
       for (;;) {
         const int b = next.fetch_add(kChunk, std::memory_order_relaxed);
         if (b >= n()) return;
@@ -336,11 +344,11 @@ Simulator::Simulator(const Scenario& scenario, SimulatorOptions options)
                                       m.sc.steps() + cs.prediction_horizon + 1);
   }
   m.agents.resize(n);
+  size_t max_degree = 0;
   for (int i = 0; i < n; ++i) {
     Agent& a = m.agents[i];
     a.neighbours = m.sc.neighbours(i);
-    a.inbox.resize(a.neighbours.size());
-    a.sensed.reserve(cs.max_sensed);
+    max_degree = std::max(max_degree, a.neighbours.size());
     if (!m.sc.agents[i].controlled) continue;
     FormationData f;
     f.id = i;
@@ -367,8 +375,11 @@ Simulator::Simulator(const Scenario& scenario, SimulatorOptions options)
   m.solve_us.assign(n, 0.0f);
   m.scratch.resize(m.workers.count());
   for (auto& s : m.scratch) {
+    s.inbox.reserve(max_degree);
+    s.sensed.reserve(static_cast<size_t>(std::max(0, cs.max_sensed)));
+    s.obstacles.reserve(static_cast<size_t>(std::max(0, cs.max_obstacles)));
     s.candidates.reserve(n);
-    s.obstacles.reserve(m.sc.obstacles.size());
+    s.seen.reserve(m.sc.obstacles.size());
   }
   // A finite sensing radius: each quadcopter sees the obstacles within it, through a static grid.
   m.filter_obstacles = std::isfinite(cs.collision.sensing_radius) && !m.sc.obstacles.empty();
@@ -384,7 +395,6 @@ Simulator::Simulator(const Scenario& scenario, SimulatorOptions options)
       }
     }
     m.obstacle_grid.build(centres, std::max(cs.collision.sensing_radius, 1e-3));
-    for (auto& a : m.agents) a.obstacles.reserve(cs.max_obstacles);
   }
   if (m.opt.record) m.traj.reserve(n, m.sc.steps() / std::max(1, m.opt.record_every) + 2);
   m.traj.agents = n;

@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include <chrono>
+#include <ctime>
 #include <fstream>
 
 #include <algorithm>
@@ -154,6 +155,12 @@ Scenario make_swarm(const SwarmSpec& spec) {
 }
 
 namespace {
+double process_cpu_s() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
 double rss_mb() {
   std::ifstream f("/proc/self/status");
   std::string line;
@@ -173,16 +180,20 @@ SwarmBenchResult bench_swarm(const SwarmSpec& spec, int steps, int warmup, int t
   r.agents = spec.agents;
   r.steps = steps;
   r.threads = threads;
-  std::vector<double> ms;
+  std::vector<double> ms, cpu;
   std::vector<float> solve;
   ms.reserve(static_cast<size_t>(steps));
+  cpu.reserve(static_cast<size_t>(steps));
   solve.reserve(static_cast<size_t>(steps) * static_cast<size_t>(spec.agents));
   for (int k = 0; k < warmup + steps; ++k) {
+    const double c0 = process_cpu_s();
     const auto t0 = std::chrono::steady_clock::now();
     sim.step();
     const auto t1 = std::chrono::steady_clock::now();
+    const double c1 = process_cpu_s();
     if (k < warmup) continue;
     ms.push_back(std::chrono::duration<double, std::milli>(t1 - t0).count());
+    cpu.push_back((c1 - c0) * 1e6 / spec.agents);
     for (int i = 0; i < spec.agents; ++i) {
       solve.push_back(sim.solve_us()[i]);
       r.relaxed += sim.statuses()[i] == AgentStatus::kRelaxed;
@@ -190,12 +201,14 @@ SwarmBenchResult bench_swarm(const SwarmSpec& spec, int steps, int warmup, int t
     }
   }
   std::sort(ms.begin(), ms.end());
+  std::sort(cpu.begin(), cpu.end());
   std::sort(solve.begin(), solve.end());
   auto rank = [](size_t size, double p) { return std::clamp<size_t>(static_cast<size_t>(std::ceil(p * static_cast<double>(size))), 1, size) - 1; };
   r.step_ms_median = ms[rank(ms.size(), 0.5)];
   r.step_ms_p99 = ms[rank(ms.size(), 0.99)];
   r.realtime_factor = s.dt * 1e3 / r.step_ms_median;
   r.agent_us = r.step_ms_median * 1e3 / spec.agents;
+  r.cpu_us_per_agent = cpu[rank(cpu.size(), 0.5)];
   r.solve_us_median = solve[rank(solve.size(), 0.5)];
   r.rss_mb = rss_mb();
   return r;
@@ -211,6 +224,7 @@ std::string swarm_bench_json(const std::vector<SwarmBenchResult>& results) {
                           {"realtime_factor", r.realtime_factor},
                           {"rss_mb", r.rss_mb},
                           {"agent_us", r.agent_us},
+                          {"cpu_us_per_agent", r.cpu_us_per_agent},
                           {"solve_us_median", r.solve_us_median},
                           {"steps", r.steps},
                           {"threads", r.threads},

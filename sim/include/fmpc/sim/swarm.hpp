@@ -32,6 +32,9 @@ struct SwarmBenchResult {
   double step_ms_p99 = 0.0;
   double realtime_factor = 0.0;  //!< T / median step time
   double agent_us = 0.0;         //!< median step time / agents [us]
+  //! Median over steps of the process CPU time of a step (every thread) / agents [us]: what a
+  //! quadcopter-step costs whatever the load, and with agent_us x threads the threading efficiency.
+  double cpu_us_per_agent = 0.0;
   double solve_us_median = 0.0;  //!< controller build + solve time per quadcopter-step [us]
   double rss_mb = 0.0;           //!< resident memory after the run [MiB]
   int relaxed = 0, fallback = 0; //!< quadcopter-steps with those statuses
