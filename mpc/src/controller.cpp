@@ -44,6 +44,7 @@ constexpr double kScreenFaces = 0.1;  //!< [m] connectivity faces handed over wi
 //! its right-hand side by this (relative to 1 + |b| + the row's range over the box): far beyond
 //! the solver's acceptance tolerance (1e-9 relative), so the plain QP is infeasible for it too.
 constexpr double kCertifyMargin = 1e-6;
+constexpr double kZeroSlack = 1e-12;  //!< a slack at most this is 0 (its lower bound, to rounding)
 constexpr int kWarmHistory = 2;  //!< active sets remembered from the last steps (warm start)
 constexpr int kWarmShift = 0;    //!< remembered rows move this many horizon steps per step of age
 
@@ -242,6 +243,7 @@ struct Controller::Impl {
   qp::Solver solver;
   // Solver fast path (issue 4): our Cholesky factor handed to the solver once per step and QP.
   Eigen::MatrixXd Lq;  //!< (n_max x n_max) factor of H (plain) or of blockdiag(H, slack penalties)
+  std::vector<double> a_compact;  //!< (max_m * n_max) the selected rows, leading dimension m_sel
   int prepared_nq = 0;  //!< size of the QP whose factor the solver holds this step, 0 none
   std::vector<int> group_of_slot;
   // Warm start from earlier steps' active sets.
@@ -301,6 +303,13 @@ struct Controller::Impl {
   bool relaxed_active = false;
   // Issue 4 fast path for conflicting constraints.
   bool certify_infeasible() const;
+  bool certify_by_multipliers() const;
+  bool slacks_zero() const;
+  bool recently_relaxed() const;
+  bool solve_fast(int& iterations, StepStatus& status);
+  Eigen::VectorXd U_keep, xq_keep;
+  mutable Eigen::VectorXd grad_keep;
+  Eigen::Matrix3Xd X_keep;
   void assign_all_slots();
   bool prepare_solver(int nq);
   void remember_active(bool relaxed);
@@ -359,6 +368,10 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   plan_out.assign(hu, Eigen::Vector3d::Zero());
   predicted_out.assign(hp, Eigen::Vector3d::Zero());
   Lq = Eigen::MatrixXd::Zero(n_max, n_max);
+  a_compact.assign(static_cast<size_t>(max_m) * n_max, 0.0);
+  U_keep = grad_keep = Eigen::VectorXd::Zero(n);
+  xq_keep = Eigen::VectorXd::Zero(n_max);
+  X_keep = Eigen::Matrix3Xd::Zero(3, hp);
   group_of_slot.assign(kMaxSlacks, -1);
   for (auto& mem : memory) {
     mem.entries.reserve(n_max);
@@ -1048,11 +1061,14 @@ bool Controller::Impl::solve_screened(bool relaxed, bool screen, int& iterations
     if (s.fast_path) {
       // Our Cholesky factor, handed over once per step (issue 4).
       if (prepared_nq != nq && !prepare_solver(nq)) return false;
+      // The selected rows copied with leading dimension m_sel: the solver reads rows of A, which
+      // are contiguous in cache then (in Aq they are max_m apart).
+      Eigen::Map<Eigen::MatrixXd> A(a_compact.data(), m_sel, nq);
+      A = Aq.topLeftCorner(m_sel, nq);
       if (relaxed)
-        st = solver.solve_prepared(fq.head(nq), lbq.head(nq), ubq.head(nq), Aq.topLeftCorner(m_sel, nq),
-                                   bq.head(m_sel), warm);
+        st = solver.solve_prepared(fq.head(nq), lbq.head(nq), ubq.head(nq), A, bq.head(m_sel), warm);
       else
-        st = solver.solve_prepared(f, lb, ub, Aq.topLeftCorner(m_sel, n), bq.head(m_sel), warm);
+        st = solver.solve_prepared(f, lb, ub, A, bq.head(m_sel), warm);
     } else if (relaxed) {
       st = solver.solve(Hq.topLeftCorner(nq, nq), fq.head(nq), lbq.head(nq), ubq.head(nq),
                         Aq.topLeftCorner(m_sel, nq), bq.head(m_sel), warm);
@@ -1081,6 +1097,89 @@ bool Controller::Impl::solve_screened(bool relaxed, bool screen, int& iterations
     if (!screen) return false;
   }
   return false;
+}
+
+// Farkas certificate from the relaxed QP just solved: its row multipliers y >= 0 aggregate the
+// rows into one, y'A U <= y'b (U part); if that row alone cannot hold anywhere in the velocity
+// box (min over the box of y'A U > y'b), the plain QP has no solution (LP duality).
+bool Controller::Impl::certify_by_multipliers() const {
+  const auto active = solver.active_set();
+  const auto mult = solver.active_multipliers();
+  double b_agg = 0.0;
+  grad_keep.setZero();
+  for (size_t k = 0; k < active.size(); ++k) {
+    const auto& c = active[k];
+    if (c.kind != qp::ActiveConstraint::Kind::kRow || c.index >= m_sel) continue;
+    const double y = mult(static_cast<Eigen::Index>(k));
+    if (!(y > 0.0)) continue;
+    grad_keep += y * Aq.row(c.index).head(n).transpose();
+    b_agg += y * bq(c.index);
+  }
+  double lo = 0.0, hi = 0.0;
+  for (int j = 0; j < n; ++j) {
+    const double a = grad_keep(j);
+    lo += std::min(a * lb(j), a * ub(j));
+    hi += std::max(a * lb(j), a * ub(j));
+  }
+  return std::isfinite(lo) && lo - b_agg > kCertifyMargin * (1.0 + std::abs(b_agg) + (hi - lo));
+}
+
+bool Controller::Impl::slacks_zero() const {
+  for (int g = 0; g < n_slots; ++g)
+    if (xq(n + g) > kZeroSlack) return false;
+  return true;
+}
+
+bool Controller::Impl::recently_relaxed() const {
+  for (const auto& mem : memory)
+    if (mem.valid && mem.relaxed && mem.age <= kWarmHistory) return true;
+  return false;
+}
+
+// The fast path once the unconstrained optimum is known to violate something (issue 4). The
+// result is the one of the reference path (plain QP; if it has no solution, the relaxed QP):
+// - a row alone infeasible in the velocity box (certify_infeasible) proves the plain QP
+//   infeasible: the relaxed QP only;
+// - after a relaxed step the relaxed QP is solved first: if every slack is 0 its solution is
+//   feasible for the plain QP and satisfies its KKT conditions (exact penalty), so it is the plain
+//   optimum; if not, the multipliers may prove the plain QP infeasible (Farkas); otherwise the
+//   plain QP decides, as on the reference path, and the relaxed solution is used if it fails;
+// - otherwise the plain QP first, and the relaxed QP if it fails.
+bool Controller::Impl::solve_fast(int& iterations, StepStatus& status) {
+  auto relaxed_screened = [&] {
+    if (solve_screened(true, true, iterations)) return true;
+    select_all();
+    return solve_screened(true, false, iterations);
+  };
+  const bool certified = certify_infeasible();
+  if (certified || recently_relaxed()) {
+    if (relaxed_screened()) {
+      if (!certified && slacks_zero()) {
+        status = StepStatus::kOptimal;
+        return true;
+      }
+      status = StepStatus::kRelaxed;
+      if (certified || certify_by_multipliers()) return true;
+      U_keep = U;
+      xq_keep = xq;
+      X_keep = X;
+      if (solve_screened(false, true, iterations)) {
+        status = StepStatus::kOptimal;
+        return true;
+      }
+      U = U_keep;
+      xq = xq_keep;
+      X = X_keep;
+      return true;
+    }
+    if (certified) return false;
+  }
+  if (solve_screened(false, true, iterations)) {
+    status = StepStatus::kOptimal;
+    return true;
+  }
+  status = StepStatus::kRelaxed;
+  return relaxed_screened();
 }
 
 void Controller::Impl::emit(double time, bool relaxed, const char* status) {
@@ -1212,20 +1311,16 @@ const StepOutput& Controller::step(const StepInput& in) {
           solved = true;
         } else {
           m.select_near(m.Xlin);
-          // A row infeasible on its own: the plain QP has no solution, go to the relaxed one.
-          if (!m.certify_infeasible()) solved = m.solve_screened(false, true, iterations);
+          solved = m.solve_fast(iterations, status);
         }
       } else {
+        // Reference path: every row, the plain QP, and if it has no solution the relaxed one.
         m.select_all();
         solved = m.solve_screened(false, false, iterations);
-      }
-      if (!solved) {
-        solved = m.solve_screened(true, s.fast_path, iterations);
-        if (!solved && s.fast_path) {
-          m.select_all();
+        if (!solved) {
           solved = m.solve_screened(true, false, iterations);
+          if (solved) status = StepStatus::kRelaxed;
         }
-        if (solved) status = StepStatus::kRelaxed;
       }
     }
   }

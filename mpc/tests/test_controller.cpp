@@ -350,10 +350,12 @@ TEST(Controller, FastPathEqualsThePlainPathOnTheRelaxedBenchmarkSteps) {
   // The recorded benchmark workload (fmpc bench step): in the paper formulation most steps are
   // relaxed (an Eq. 25 row and the workspace box conflict). The same inputs go through a
   // fast-path controller (infeasibility certificate, one relaxed QP with every slack, our factor
-  // handed to the solver, warm start from remembered active sets) and a plain one (every row,
-  // plain QP first, Cholesky by the solver, cold): same plan, same status at every step.
+  // handed to the solver, warm start from remembered active sets checked as a whole, relaxed QP
+  // first after a relaxed step with the exact-penalty and Farkas shortcuts; at Hp = 25 no row is
+  // infeasible alone, so the shortcuts decide) and a plain one (every row, plain QP first,
+  // Cholesky by the solver, cold): same plan, same status at every step.
   for (auto form : {Formulation::kPaper, Formulation::kRobust}) {
-    for (int hp : {5, 15}) {
+    for (int hp : {5, 15, 25}) {
       const workload::Workload w = workload::record(workload::benchmark_settings(form, hp), 120);
       ControllerSettings plain_settings = w.settings;
       plain_settings.fast_path = false;
@@ -375,7 +377,7 @@ TEST(Controller, FastPathEqualsThePlainPathOnTheRelaxedBenchmarkSteps) {
         solver_steps += a.iterations > 0;
       }
       EXPECT_LT(worst, 1e-9) << to_string(form) << " Hp " << hp;
-      if (form == Formulation::kPaper && hp == 15) {
+      if (form == Formulation::kPaper && hp >= 15) {
         EXPECT_GT(relaxed, 50) << "the run must exercise relaxed steps";
       }
       EXPECT_GT(solver_steps + relaxed, 3) << "the run must exercise the solver";

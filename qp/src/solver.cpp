@@ -863,6 +863,9 @@ double Solver::objective() const { return impl_->obj; }
 int Solver::iterations() const { return impl_->iterations; }
 int Solver::active_count() const { return static_cast<int>(impl_->active_out.size()); }
 std::span<const ActiveConstraint> Solver::active_set() const { return impl_->active_out; }
+Eigen::Map<const Eigen::VectorXd> Solver::active_multipliers() const {
+  return Eigen::Map<const Eigen::VectorXd>(impl_->u.data(), static_cast<Eigen::Index>(impl_->active_out.size()));
+}
 int Solver::max_n() const { return impl_->max_n; }
 int Solver::max_m() const { return impl_->max_m; }
 

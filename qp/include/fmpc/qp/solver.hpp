@@ -116,6 +116,8 @@ class Solver {
   int active_count() const;                         //!< bounds and constraints active at x()
   //! The active set at x() (active_count() entries), in the order the solver added them.
   std::span<const ActiveConstraint> active_set() const;
+  //! The multipliers (>= 0) of active_set(), entry by entry, as a view: no allocation ever.
+  Eigen::Map<const Eigen::VectorXd> active_multipliers() const;
   int max_n() const;  //!< workspace size (variables)
   int max_m() const;  //!< workspace size (general constraints)
 
