@@ -6,18 +6,29 @@
 
 #if defined(FMPC_NET_RUNTIME)
 #include <fmpc/net/runtime.hpp>
+#include <fmpc/net/stats.hpp>
 #include <fmpc/sim/metrics.hpp>
 #include <fmpc/sim/scenario.hpp>
 
 #include <nlohmann/json.hpp>
 
+#include <signal.h>
+#include <sys/mman.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
+#include <time.h>
+#include <unistd.h>
+
+#include <atomic>
 #include <cmath>
 #include <filesystem>
+#include <memory>
 #include <fstream>
 #include <numbers>
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace fmpc::app {
 
@@ -141,16 +152,103 @@ int cmd_launch(const Args& args) {
   return rc;
 }
 
+namespace {
+
+//! The scheduler's own share of the wake-up lateness, measured beside the DDS run: `n` plain
+//! processes that only clock_nanosleep(TIMER_ABSTIME) on an absolute schedule of period T
+//! (phases spread over the period) and record how late they wake. Forked before any thread exists;
+//! they die with this process (PR_SET_PDEATHSIG) and are reaped by stop().
+class SleepBaseline {
+ public:
+  SleepBaseline(int n, double period_s) : n_(n) {
+    void* mem = mmap(nullptr, sizeof(Shared) * static_cast<size_t>(n), PROT_READ | PROT_WRITE, MAP_SHARED | MAP_ANONYMOUS, -1, 0);
+    if (mem == MAP_FAILED) throw std::runtime_error("bench dds: mmap failed");
+    shared_ = static_cast<Shared*>(mem);
+    for (int i = 0; i < n; ++i) new (&shared_[i]) Shared();
+    timespec base{};
+    clock_gettime(CLOCK_MONOTONIC, &base);
+    const auto period_ns = static_cast<long long>(period_s * 1e9);
+    const long long start = static_cast<long long>(base.tv_sec) * 1000000000LL + base.tv_nsec + 200000000LL;
+    const pid_t parent = getpid();
+    for (int i = 0; i < n; ++i) {
+      const pid_t pid = fork();
+      if (pid < 0) throw std::runtime_error("bench dds: fork failed");
+      if (pid == 0) {
+        prctl(PR_SET_PDEATHSIG, SIGKILL);
+        if (getppid() != parent) _exit(0);
+        Shared& me = shared_[i];
+        long long next = start + period_ns * i / n;
+        while (!me.stop.load(std::memory_order_relaxed)) {
+          const bool measuring = me.measuring.load(std::memory_order_relaxed);
+          const timespec at{static_cast<time_t>(next / 1000000000LL), static_cast<long>(next % 1000000000LL)};
+          clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &at, nullptr);
+          timespec now{};
+          clock_gettime(CLOCK_MONOTONIC, &now);
+          const double late_us = static_cast<double>(static_cast<long long>(now.tv_sec) * 1000000000LL + now.tv_nsec - next) * 1e-3;
+          if (measuring) me.late.record(late_us);
+          next += period_ns;
+        }
+        _exit(0);
+      }
+      pids_.push_back(pid);
+    }
+  }
+  ~SleepBaseline() {
+    stop();
+    munmap(shared_, sizeof(Shared) * static_cast<size_t>(n_));
+  }
+  SleepBaseline(const SleepBaseline&) = delete;
+  SleepBaseline& operator=(const SleepBaseline&) = delete;
+
+  //! Records wake-ups only while on (the DDS run's realtime window).
+  void measure(bool on) {
+    for (int i = 0; i < n_; ++i) shared_[i].measuring = on;
+  }
+  //! Stops and reaps the sleepers; returns their wake-up lateness [us], all merged.
+  net::LatencyHistogram stop() {
+    for (int i = 0; i < n_; ++i) shared_[i].stop = true;
+    for (pid_t p : pids_) waitpid(p, nullptr, 0);  // each wakes within one period
+    pids_.clear();
+    net::LatencyHistogram all;
+    for (int i = 0; i < n_; ++i) all.merge(shared_[i].late);
+    return all;
+  }
+
+ private:
+  struct Shared {
+    std::atomic<bool> stop{false};
+    std::atomic<bool> measuring{false};
+    net::LatencyHistogram late;
+  };
+  int n_;
+  Shared* shared_ = nullptr;
+  std::vector<pid_t> pids_;
+};
+
+std::string load_average() {
+  std::ifstream f("/proc/loadavg");
+  double a = 0, b = 0, c = 0;
+  f >> a >> b >> c;
+  char s[64];
+  std::snprintf(s, sizeof s, "%.2f %.2f %.2f", a, b, c);
+  return s;
+}
+
+}  // namespace
+
 int cmd_bench_dds(const Args& args) {
-  const ArgParser p(args, {"--agents", "--seconds", "--out", "--domain", "--rate"}, {});
+  const ArgParser p(args, {"--agents", "--seconds", "--out", "--domain", "--rate", "--baseline"}, {});
   const int n = static_cast<int>(p.integer("--agents", 16));
   const double seconds = p.number("--seconds", 60.0);
   const double rate = p.number("--rate", 10.0);
   if (n < 2 || n > 64) throw std::invalid_argument("--agents: " + std::to_string(n) + " must be in [2, 64]");
   if (!(seconds > 0)) throw std::invalid_argument("--seconds: must be positive");
   if (!(rate > 0 && rate <= 100)) throw std::invalid_argument("--rate: must be in (0, 100] Hz");
+  const int sleepers = static_cast<int>(p.integer("--baseline", n));
+  if (sleepers < 0 || sleepers > 64) throw std::invalid_argument("--baseline: " + std::to_string(sleepers) + " must be in [0, 64]");
   const std::string out = p.value("--out").value_or("out/bench_dds");
   std::filesystem::create_directories(out);
+  const std::string load_before = load_average();
   // n quadcopters on a 4-wide grid (1.5 m apart) going to a circle; each receives from its two
   // neighbours on either side of the ring (4 neighbours).
   sim::Scenario sc;
@@ -183,7 +281,15 @@ int cmd_bench_dds(const Args& args) {
   lo.runtime.dds = net::with_environment(lo.runtime.dds);
   lo.out = out;
   lo.timeout = seconds * 2 + 120;
+  std::unique_ptr<SleepBaseline> baseline;
+  if (sleepers > 0) {
+    baseline = std::make_unique<SleepBaseline>(sleepers, sc.dt);  // before any thread
+    // Measured while the world publishes poses (from the first to the last), as the agents are.
+    lo.on_time = [&](double t) { baseline->measure(t < seconds - 1e-9); };
+  }
   const int rc = net::run_launch(sim::load_scenario(path), lo);
+  const net::LatencyHistogram slept = baseline ? baseline->stop() : net::LatencyHistogram();
+  const std::string load_after = load_average();
   std::ifstream mf(out + "/messages.json");
   const auto m = nlohmann::json::parse(mf, nullptr, false);
   if (m.is_discarded()) return 1;
@@ -196,7 +302,8 @@ int cmd_bench_dds(const Args& args) {
     ++procs;
   }
   const auto& t = m["totals"];
-  std::printf("bench dds: %d agent processes, %.0f Hz realtime, %.0f s, loopback\n", n, rate, seconds);
+  std::printf("bench dds: %d agent processes, %.0f Hz realtime, %.0f s, loopback; load average %s before, %s after\n", n,
+              rate, seconds, load_before.c_str(), load_after.c_str());
   std::printf("  missed deadlines   %lld (of %lld agent steps)\n", t["missed_deadlines"].get<long long>(),
               static_cast<long long>(n * std::llround(seconds * rate)));
   std::printf("  message latency    p50 %.0f us, p99 %.0f us, max %.0f us (%lld messages)\n",
@@ -208,6 +315,30 @@ int cmd_bench_dds(const Args& args) {
   if (m["world"].is_object())
     std::printf("  world process      CPU %.1f %%, late ticks %lld\n", 100.0 * m["world"]["cpu_s"].get<double>() / seconds,
                 m["world"]["late_ticks"].get<long long>());
+  // What the misses are: which agent, when, which kind, by how much.
+  const double last_pose = m["world"].is_object() ? m["world"].value("last_pose_stamp", -1.0) : -1.0;
+  double wake_p99 = 0, wake_max = 0, slack_min = 1e300;
+  for (const auto& a : m["agents"]) {
+    if (!a.contains("wake_late_us")) continue;
+    wake_p99 = std::max(wake_p99, a["wake_late_us"]["p99"].get<double>());
+    wake_max = std::max(wake_max, a["wake_late_us"]["max"].get<double>());
+    for (const auto& e : a["misses"])
+      std::printf("  miss: agent %2d at t = %7.2f s (tick %ld), %-11s pose stamp %7.2f, woke %6.1f ms late, "
+                  "sent %6.1f ms after the deadline%s\n",
+                  a["agent"].get<int>(), e["t"].get<double>(), e["tick"].get<long>(), e["kind"].get<std::string>().c_str(),
+                  e["pose_stamp"].get<double>(), e["wake_late_ms"].get<double>(), e["late_ms"].get<double>(),
+                  last_pose >= 0 && e["t"].get<double>() > last_pose + sc.dt ? " (after the world's last pose)" : "");
+    if (a["deadline_slack_us"]["count"].get<long long>() > 0) slack_min = std::min(slack_min, a["deadline_slack_us"]["p50"].get<double>());
+  }
+  std::printf("  agent wake-up      p99 %.0f us, max %.0f us late (worst agent); tick to deadline: %.0f ms of slack\n",
+              wake_p99, wake_max, 1e3 * (1.0 - 0.5) / rate);
+  if (slept.count() > 0)
+    std::printf("  baseline wake-up   p50 %.0f us, p99 %.0f us, p99.9 %.0f us, max %.0f us late: %d plain sleep_until loops "
+                "at %.0f Hz beside the run (the scheduler's share)\n",
+                slept.quantile(0.5), slept.quantile(0.99), slept.quantile(0.999), slept.max(), sleepers, rate);
+  if (m["world"].is_object() && m["world"].contains("tick_late_us"))
+    std::printf("  world wake-up      p50 %.0f us, p99 %.0f us, max %.0f us late\n", m["world"]["tick_late_us"]["p50"].get<double>(),
+                m["world"]["tick_late_us"]["p99"].get<double>(), m["world"]["tick_late_us"]["max"].get<double>());
   std::printf("  details: %s/messages.json\n", out.c_str());
   return rc == 0 ? 0 : 1;
 }

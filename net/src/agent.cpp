@@ -47,6 +47,28 @@ struct Neighbour {
   int matched = 0;                       //!< writers matched on its topic (0: gone)
 };
 
+//! Why a realtime step missed its deadline.
+enum class MissKind : std::uint8_t {
+  kLatePose,    //!< the pose of the tick had not arrived: computed from an older one
+  kLateFinish,  //!< fresh pose, but the command was sent after the deadline
+  kSkipped,     //!< the agent woke more than a period late: a whole tick passed without a step
+};
+constexpr const char* kMissKindNames[] = {"late_pose", "late_finish", "skipped"};
+constexpr int kMaxMissEvents = 64;  //!< the first misses are kept in detail
+constexpr double kPhase = 0.5;      //!< realtime: an agent ticks half a period after the world
+//! Realtime: a pose late for the tick is awaited until this fraction of the period after the
+//! world's tick (its deadline is the next world tick, 1.0; a step takes < 1 ms).
+constexpr double kPoseCutoff = 0.9;
+
+struct MissEvent {
+  MissKind kind = MissKind::kLateFinish;
+  long tick = 0;           //!< agent tick index k (at (k + kPhase) T)
+  double t_tick = 0.0;     //!< [s] simulated time of the tick
+  double t_pose = 0.0;     //!< [s] stamp of the pose used
+  double wake_ms = 0.0;    //!< [ms wall] how late the agent woke for the tick
+  double late_ms = 0.0;    //!< [ms wall] command sent after the deadline by this much
+};
+
 struct LinkEvent {
   int neighbour;
   double lost_at;
@@ -73,32 +95,28 @@ class Agent {
     const std::uint64_t seed = (opt.seed != 0 ? opt.seed : sc.seed) * 0x9E3779B97F4A7C15ULL + static_cast<std::uint64_t>(id) + 1;
     rng_.seed(seed);
 
-    detail::install_stop_handler();
-    participant_ = std::make_unique<Participant>(opt.dds);
-    guard_ = GuardCondition(*participant_);
-    detail::set_stop_guard(guard_.get());
-    ws_ = WaitSet(*participant_);
-    ws_.attach(guard_.get());
+    node_ = std::make_unique<Node>(opt.dds);
+    const Participant& participant = node_->participant();
     poses_.resize(n_);
     pose_.resize(n_);
     have_pose_.assign(n_, false);
     for (int j = 0; j < n_; ++j) {
       if (j != id && !sensing_needed()) continue;
-      poses_[j] = std::make_unique<Reader<PoseMsg>>(*participant_, pose_topic(j), kPoseQos);
-      ws_.attach(poses_[j]->condition());
+      poses_[j] = std::make_unique<Reader<PoseMsg>>(participant, pose_topic(j), kPoseQos);
+      node_->waitset().attach(poses_[j]->condition());
     }
     enable_matched_status(poses_[id]->get(), false);
-    ws_.attach(poses_[id]->get());
+    node_->waitset().attach(poses_[id]->get());
     for (int j : nb) {
       auto& s = neighbours_.emplace_back(std::make_unique<Neighbour>());
       s->id = j;
-      s->reader = Reader<AgentStateMsg>(*participant_, state_topic(j), kStateQos);
+      s->reader = Reader<AgentStateMsg>(participant, state_topic(j), kStateQos);
       enable_matched_status(s->reader.get(), false);
-      ws_.attach(s->reader.condition());
-      ws_.attach(s->reader.get());
+      node_->waitset().attach(s->reader.condition());
+      node_->waitset().attach(s->reader.get());
     }
-    state_writer_ = Writer<AgentStateMsg>(*participant_, state_topic(id), kStateQos);
-    cmd_writer_ = Writer<VelocityCommandMsg>(*participant_, cmd_topic(id), kCmdQos);
+    state_writer_ = Writer<AgentStateMsg>(participant, state_topic(id), kStateQos);
+    cmd_writer_ = Writer<VelocityCommandMsg>(participant, cmd_topic(id), kCmdQos);
 
     // Buffers of the step, sized once.
     inbox_.reserve(nb.size());
@@ -129,7 +147,12 @@ class Agent {
   double now_sim() const { return static_cast<double>(dds_time() - epoch_ns_) * 1e-9 * opt_.speed; }
   dds_time_t wall_of(double t) const { return epoch_ns_ + static_cast<dds_time_t>(t / opt_.speed * 1e9); }
 
-  bool world_gone() const { return seen_world_ && world_matched_ == 0; }
+  //! The pose source is gone: its writer left (lease or deletion: matched count 0), or its
+  //! instance was unregistered / disposed in-band, after its last pose (the world does that when
+  //! the run ends, before it writes its outputs).
+  bool world_gone() const {
+    return seen_world_ && (world_matched_ == 0 || (pose_ended_ && last_stepped_ >= pose_[id_].stamp));
+  }
   bool stopping() const { return detail::stop_requested() || world_gone(); }
 
   //! Waits for the world's pose writers and every neighbour's state writer, then says "ready"
@@ -145,7 +168,7 @@ class Agent {
     };
     while (!ready()) {
       if (detail::stop_requested() || dds_time() > deadline) return false;
-      ws_.wait_until(std::min(deadline, dds_time() + DDS_MSECS(200)));
+      node_->waitset().wait_until(std::min(deadline, dds_time() + DDS_MSECS(200)));
       ingest();
     }
     seen_world_ = true;
@@ -170,11 +193,25 @@ class Agent {
           ++bad_poses_;
           return;
         }
+        if (j == id_ && info.instance_state != DDS_IST_ALIVE) pose_ended_ = true;  // its last pose
         if (have_pose_[j] && p.stamp <= pose_[j].stamp) return;
         pose_[j] = p;
         have_pose_[j] = true;
-        if (j == id_ && epoch_ns_ == 0 && opt_.mode == TimingMode::kRealtime)  // clock of the mocap
-          epoch_ns_ = info.source_timestamp - static_cast<dds_time_t>(p.stamp / opt_.speed * 1e9);
+        if (j == id_ && opt_.mode == TimingMode::kRealtime) {
+          // The mocap's clock: t = 0 at epoch. Its poses are written at or after their ticks, so
+          // the earliest (source time - stamp) seen is the best estimate: a late first pose (the
+          // start-up is the busiest time) must not shift every later tick of this agent.
+          const dds_time_t epoch = info.source_timestamp - static_cast<dds_time_t>(p.stamp / opt_.speed * 1e9);
+          if (epoch_ns_ == 0) {
+            epoch_ns_ = epoch;
+            realtime_start_ = p.stamp;
+          } else {
+            epoch_ns_ = std::min(epoch_ns_, epoch);
+            pose_delay_.record(static_cast<double>(dds_time() - wall_of(p.stamp)) * 1e-3);
+          }
+        }
+      }, [&](const dds_sample_info_t& info) {
+        if (j == id_ && info.instance_state != DDS_IST_ALIVE) pose_ended_ = true;
       });
     }
     const double now = validation_now();
@@ -248,15 +285,16 @@ class Agent {
     return x;
   }
 
-  //! Lockstep: can step k be computed (every live neighbour's state of step k-1 in)?
+  //! Lockstep: can step k be computed (every live neighbour's state of step k-1 in)? At this
+  //! process's first step only the uncontrolled (hovering) neighbours have one: the world
+  //! publishes their states from the start, the others have not stepped yet.
   bool neighbours_in(long k) const {
-    if (k <= first_step_) return true;
     const double need = (static_cast<double>(k) - 1) * dt_ - kEps;
     const double active = (static_cast<double>(k) - 2) * dt_ - kEps;
     for (const auto& s : neighbours_) {
       if (s->matched == 0) continue;  // gone (its lease expired) or never there
       const double last = validator_->last_stamp(s->id);
-      const bool awaited = k == first_step_ + 1 || last >= active;
+      const bool awaited = k <= first_step_ ? !sc_.agents[s->id].controlled : k == first_step_ + 1 || last >= active;
       if (awaited && last < need) return false;
     }
     return true;
@@ -289,7 +327,7 @@ class Agent {
             break;
           }
         }
-        ws_.wait(DDS_MSECS(200));
+        node_->waitset().wait(DDS_MSECS(200));
       }
       if (timed_out) ++missed_deadlines_;
       done = pose_[id_].step;
@@ -297,14 +335,18 @@ class Agent {
     }
   }
 
+  //! Realtime: tick k at (k + kPhase) T on the mocap's clock (absolute schedule: a late wake-up
+  //! does not shift the later ticks), compute with the latest pose, send. The deadline of a step
+  //! is the world's tick after the pose it used (the world applies the latest command over the
+  //! period that ends there); a step is on time if it is sent by then. Every miss is recorded
+  //! with its kind, its tick and by how much (write_stats, `fmpc bench dds`).
   void run_realtime() {
     // The epoch (mocap clock of t = 0) comes with the first own pose.
     while (epoch_ns_ == 0) {
       ingest();
       if (stopping()) return;
-      ws_.wait(DDS_MSECS(200));
+      node_->waitset().wait(DDS_MSECS(200));
     }
-    constexpr double kPhase = 0.5;  // half a period after the world's tick
     long k = static_cast<long>(std::floor(now_sim() / dt_ - kPhase)) + 1;
     for (;;) {
       const double t_tick = (static_cast<double>(k) + kPhase) * dt_;
@@ -312,10 +354,28 @@ class Agent {
       while (dds_time() < tick) {
         ingest();
         if (stopping()) return;
-        ws_.wait_until(tick);
+        node_->waitset().wait_until(tick);
       }
+      const dds_time_t woke = dds_time();
       ingest();
       if (stopping()) return;
+      wake_.record(static_cast<double>(woke - tick) * 1e-3);
+      // The pose of the world's tick k not in yet (mocap late, world process starved): wait for
+      // it up to the cutoff, then act on the latest one anyway.
+      auto fresh = [&] { return have_pose_[id_] && pose_[id_].stamp >= static_cast<double>(k) * dt_ - kEps; };
+      if (!fresh()) {
+        const dds_time_t cutoff = wall_of((static_cast<double>(k) + kPoseCutoff) * dt_);
+        const dds_time_t since = dds_time();
+        while (!fresh() && dds_time() < cutoff) {
+          node_->waitset().wait_until(cutoff);
+          ingest();
+          if (stopping()) return;
+        }
+        if (fresh()) {
+          ++waited_poses_;
+          pose_wait_.record(static_cast<double>(dds_time() - since) * 1e-3);
+        }
+      }
       if (!have_pose_[id_]) {
         ++k;
         continue;
@@ -323,19 +383,37 @@ class Agent {
       const double t_pose = pose_[id_].stamp;
       if (t_pose < t_tick - 1.5 * dt_) ++stale_pose_ticks_;
       step(t_pose, pose_[id_].step, now_sim());
+      const dds_time_t done = dds_time();
       // Deadline: the world's next tick after the pose it used.
       const double deadline = (std::floor(t_pose / dt_ + kEps) + 1) * dt_;
-      if (dds_time() > wall_of(deadline)) ++missed_deadlines_;
+      const double late_ms = static_cast<double>(done - wall_of(deadline)) * 1e-6;
+      const double wake_ms = static_cast<double>(woke - tick) * 1e-6;
+      if (late_ms > 0) {
+        // The pose of this tick (the world's tick k) had not come: the step is late whatever the
+        // agent does (the mocap / world was late); else the agent itself finished too late.
+        const bool pose_late = t_pose < static_cast<double>(k) * dt_ - kEps;
+        record_miss(pose_late ? MissKind::kLatePose : MissKind::kLateFinish, k, t_tick, t_pose, wake_ms, late_ms);
+      } else {
+        slack_.record(-late_ms * 1e3);
+      }
       // Next tick in the future (ticks already passed are missed too).
       const long next = static_cast<long>(std::floor(now_sim() / dt_ - kPhase)) + 1;
-      if (next > k + 1) missed_deadlines_ += next - k - 1;
+      for (long m = k + 1; m < next; ++m)
+        record_miss(MissKind::kSkipped, m, (static_cast<double>(m) + kPhase) * dt_, t_pose, wake_ms, late_ms);
       k = std::max(k + 1, next);
     }
+  }
+
+  void record_miss(MissKind kind, long tick, double t_tick, double t_pose, double wake_ms, double late_ms) {
+    ++missed_deadlines_;
+    ++misses_by_kind_[static_cast<int>(kind)];
+    if (n_miss_events_ < kMaxMissEvents) miss_events_[n_miss_events_++] = {kind, tick, t_tick, t_pose, wake_ms, late_ms};
   }
 
   //! One control step at time t (own pose stamp), step index k; messages released by `avail`.
   void step(double t, long k, double avail) {
     if (start_time_ < 0) start_time_ = t;
+    last_stepped_ = t;
     release(opt_.mode == TimingMode::kLockstep ? t : avail);
     const bool mocap = opt_.neighbour_positions == "mocap";
     const bool planar = sc_.planar();
@@ -463,6 +541,26 @@ class Agent {
     j["latency_bins"] = bins;
     j["solve_us"] = {{"p50", solve_.quantile(0.5)}, {"p99", solve_.quantile(0.99)}, {"max", solve_.max()}};
     j["missed_deadlines"] = missed_deadlines_;
+    nlohmann::json kinds = nlohmann::json::object();
+    for (int q = 0; q < 3; ++q) kinds[kMissKindNames[q]] = misses_by_kind_[q];
+    j["misses_by_kind"] = kinds;
+    nlohmann::json misses = nlohmann::json::array();
+    for (int q = 0; q < n_miss_events_; ++q) {
+      const MissEvent& e = miss_events_[q];
+      misses.push_back({{"kind", kMissKindNames[static_cast<int>(e.kind)]}, {"tick", e.tick}, {"t", e.t_tick},
+                        {"pose_stamp", e.t_pose}, {"wake_late_ms", e.wake_ms}, {"late_ms", e.late_ms}});
+    }
+    j["misses"] = misses;
+    auto hist = [](const LatencyHistogram& h) {
+      return nlohmann::json{{"count", h.count()}, {"p50", h.quantile(0.5)}, {"p99", h.quantile(0.99)},
+                            {"p999", h.quantile(0.999)}, {"max", h.max()}};
+    };
+    j["wake_late_us"] = hist(wake_);
+    j["deadline_slack_us"] = hist(slack_);
+    j["pose_delay_us"] = hist(pose_delay_);
+    j["late_poses_awaited"] = waited_poses_;
+    j["late_pose_wait_us"] = hist(pose_wait_);
+    j["realtime_start"] = realtime_start_;
     j["stale_pose_ticks"] = stale_pose_ticks_;
     j["statuses"] = {{"optimal", statuses_[0]}, {"relaxed", statuses_[1]}, {"fallback", statuses_[2]}};
     nlohmann::json nb = nlohmann::json::array();
@@ -475,6 +573,10 @@ class Agent {
                     {"back_at", e.back_at < 0 ? nlohmann::json(nullptr) : nlohmann::json(e.back_at)}});
     j["lost_links"] = ev;
     j["cpu_s"] = process_cpu_seconds();
+    j["exit_reason"] = detail::stop_requested() ? "stop_requested"
+                       : pose_ended_            ? "pose_ended"
+                       : world_gone()           ? "pose_source_lost"
+                                                : "running";
     std::ofstream f(opt_.stats + ".tmp");
     f << j.dump(2) << "\n";
     f.close();
@@ -491,9 +593,7 @@ class Agent {
   std::mt19937_64 rng_;
   std::uniform_real_distribution<double> uniform_{0.0, 1.0};
 
-  std::unique_ptr<Participant> participant_;
-  GuardCondition guard_;
-  WaitSet ws_;
+  std::unique_ptr<Node> node_;  //!< participant, stop guard, wait set (declared before the endpoints)
   std::vector<std::unique_ptr<Reader<PoseMsg>>> poses_;  //!< (n) null where not read
   std::vector<PoseMsg> pose_;                            //!< (n) latest pose of each
   std::vector<char> have_pose_;
@@ -504,8 +604,12 @@ class Agent {
   const dds_time_t created_ = dds_time();
   bool seen_world_ = false;
   int world_matched_ = 0;
+  bool pose_ended_ = false;      //!< the pose source unregistered (after its last pose)
+  double last_stepped_ = -std::numeric_limits<double>::infinity();  //!< [s] own pose stamp of the last step
+  std::int64_t waited_poses_ = 0;  //!< realtime: ticks whose pose came late but before the cutoff
   long first_step_ = -1;
   double start_time_ = -1.0;
+  double realtime_start_ = -1.0;  //!< [s] stamp of the first own pose (realtime)
   double last_sent_stamp_ = -std::numeric_limits<double>::infinity();
 
   std::vector<AgentMessage> inbox_;
@@ -519,7 +623,14 @@ class Agent {
   std::int64_t received_ = 0, dropped_injected_ = 0, queue_overflow_ = 0, bad_poses_ = 0;
   std::int64_t sent_states_ = 0, sent_cmds_ = 0, steps_ = 0, missed_deadlines_ = 0, stale_pose_ticks_ = 0;
   std::array<std::int64_t, 3> statuses_{};
+  std::array<std::int64_t, 3> misses_by_kind_{};
+  std::array<MissEvent, kMaxMissEvents> miss_events_{};
+  int n_miss_events_ = 0;
   LatencyHistogram latency_, solve_;
+  LatencyHistogram wake_;         //!< [us] realtime: wake-up lateness at each tick
+  LatencyHistogram slack_;        //!< [us] realtime: time left to the deadline when sent (on time)
+  LatencyHistogram pose_wait_;    //!< [us] realtime: how long such a late pose was awaited
+  LatencyHistogram pose_delay_;   //!< [us] realtime: own pose taken after the world's tick (mocap clock)
   std::vector<LinkEvent> events_;
 };
 

@@ -91,15 +91,11 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
   for (const auto& e : std::filesystem::directory_iterator(logs)) std::filesystem::remove(e.path());
   const auto common = runtime_args(lo.runtime);
 
-  detail::install_stop_handler();  // SIGTERM / SIGINT: stop the children, then leave
-  Participant participant(lo.runtime.dds);  // to follow the simulated time (poses)
-  GuardCondition guard(participant);
-  detail::set_stop_guard(guard.get());
+  Node node(lo.runtime.dds);  // SIGTERM / SIGINT: stop the children, then leave; poses: the simulated time
   const int watched = lo.kills.empty() ? 0 : lo.kills.front().agent;
-  Reader<PoseMsg> clock(participant, pose_topic(watched), kPoseQos);
-  WaitSet ws(participant);
+  Reader<PoseMsg> clock(node.participant(), pose_topic(watched), kPoseQos);
+  WaitSet& ws = node.waitset();
   ws.attach(clock.condition());
-  ws.attach(guard.get());
 
   std::vector<std::string> world_args = {exe, "world", lo.scenario_path, "--out", lo.out};
   world_args.insert(world_args.end(), common.begin(), common.end());
@@ -133,7 +129,9 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
   std::vector<std::string> problems;
   for (;;) {
     ws.wait(DDS_MSECS(100));
+    const double t_before = t;
     clock.take([&](const PoseMsg& p, const dds_sample_info_t&) { t = std::max(t, p.stamp); });
+    if (t > t_before && lo.on_time) lo.on_time(t);
     if (world.wait(0.0)) break;
     if (detail::stop_requested()) {
       interrupted = true;
@@ -161,6 +159,11 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
       if (agents[i].wait(0.0)) {
         bool expected = false;
         for (const auto& f : faults) expected = expected || (f.kill.agent == i && f.killed && !f.restarted);
+        // The world's end of run (its poses unregistered) ends the agents too, before the world exits.
+        if (agents[i].exit_code() == 0) {
+          const nlohmann::json a = read_json(logs + "/" + agent_tag(i, runs[i] - 1) + ".json");
+          expected = expected || (a.is_object() && a.value("exit_reason", "") == "pose_ended");
+        }
         if (!expected) problems.push_back("agent " + std::to_string(i) + " exited with " + std::to_string(agents[i].exit_code()));
       }
     }

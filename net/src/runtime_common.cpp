@@ -1,5 +1,7 @@
 #include "runtime_common.hpp"
 
+#include "signals.hpp"
+
 #include <sys/resource.h>
 
 #include <cmath>
@@ -38,6 +40,17 @@ void RuntimeOptions::validate() const {
     throw std::invalid_argument("--neighbour-positions: '" + neighbour_positions + "' must be mocap or message");
   if (duration == 0.0 || std::isnan(duration)) throw std::invalid_argument("--duration: must be positive");
 }
+
+Node::Node(const DdsOptions& options) {
+  detail::install_stop_handler();
+  participant_ = std::make_unique<Participant>(options);
+  guard_ = GuardCondition(*participant_);
+  detail::set_stop_guard(guard_.get());
+  ws_ = WaitSet(*participant_);
+  ws_.attach(guard_.get());
+}
+
+Node::~Node() { detail::set_stop_guard(0); }
 
 void enable_matched_status(dds_entity_t e, bool writer) {
   dds_set_status_mask(e, writer ? DDS_PUBLICATION_MATCHED_STATUS : DDS_SUBSCRIPTION_MATCHED_STATUS);

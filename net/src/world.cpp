@@ -8,6 +8,7 @@
 #include <fmpc/net/convert.hpp>
 #include <fmpc/net/dds.hpp>
 #include <fmpc/net/runtime.hpp>
+#include <fmpc/net/stats.hpp>
 #include <fmpc/net/topics.hpp>
 #include <fmpc/sim/metrics.hpp>
 #include <fmpc/sim/plant.hpp>
@@ -21,6 +22,7 @@
 #include <filesystem>
 #include <memory>
 #include <random>
+#include <span>
 #include <vector>
 
 namespace fmpc::net {
@@ -32,25 +34,21 @@ class World {
   World(const sim::Scenario& sc, const RuntimeOptions& opt) : sc_(sc), opt_(opt), n_(sc.size()), dt_(sc.dt) {
     plant_ = sim::make_plant(sc_);
     noise_.seed(sc_.seed * 0x2545F4914F6CDD1DULL + 17);
-    detail::install_stop_handler();
-    participant_ = std::make_unique<Participant>(opt.dds);
-    guard_ = GuardCondition(*participant_);
-    detail::set_stop_guard(guard_.get());
-    ws_ = WaitSet(*participant_);
-    ws_.attach(guard_.get());
+    node_ = std::make_unique<Node>(opt.dds);
+    const Participant& participant = node_->participant();
     cmds_.resize(n_);
     cmd_.resize(n_);
     have_cmd_.assign(n_, false);
     ready_.assign(n_, false);
     for (int i = 0; i < n_; ++i) {
-      pose_writers_.push_back(std::make_unique<Writer<PoseMsg>>(*participant_, pose_topic(i), kPoseQos));
+      pose_writers_.push_back(std::make_unique<Writer<PoseMsg>>(participant, pose_topic(i), kPoseQos));
       if (sc_.agents[i].controlled) {
-        cmds_[i] = std::make_unique<Reader<VelocityCommandMsg>>(*participant_, cmd_topic(i), kCmdQos);
+        cmds_[i] = std::make_unique<Reader<VelocityCommandMsg>>(participant, cmd_topic(i), kCmdQos);
         enable_matched_status(cmds_[i]->get(), false);
-        ws_.attach(cmds_[i]->condition());
-        ws_.attach(cmds_[i]->get());
+        node_->waitset().attach(cmds_[i]->condition());
+        node_->waitset().attach(cmds_[i]->get());
       } else {
-        state_writers_.emplace_back(i, std::make_unique<Writer<AgentStateMsg>>(*participant_, state_topic(i), kStateQos));
+        state_writers_.emplace_back(i, std::make_unique<Writer<AgentStateMsg>>(participant, state_topic(i), kStateQos));
       }
     }
     u_.assign(n_, Eigen::Vector3d::Zero());
@@ -58,6 +56,11 @@ class World {
     solve_us_.assign(n_, 0.0f);
     traj_.agents = n_;
     traj_.reserve(n_, sc_.steps() + 2);
+    // The anchors' states "of step -1" (stamped -T: what a neighbour has heard from them when it
+    // computes step 0), so that at step 0 an agent sees an anchor's zero plan as in-process
+    // (sim/simulator.cpp: uncontrolled quadcopters always share one), not a position without a
+    // plan. Transient-local: agents that are discovered later still get it.
+    publish_anchor_states(-dt_, plant_->positions());
   }
 
   int run() {
@@ -69,6 +72,9 @@ class World {
       return 1;
     }
     const bool complete = opt_.mode == TimingMode::kLockstep ? run_lockstep() : run_realtime();
+    end_poses();  // if the run stopped early (settled): no pose follows the last one published
+    pose_writers_.clear();
+    state_writers_.clear();
     finish(complete);
     return 0;
   }
@@ -105,7 +111,7 @@ class World {
       for (int i = 0; i < n_; ++i) all = all && (!sc_.agents[i].controlled || ready_[i]);
       if (all) return true;
       if (detail::stop_requested() || dds_time() > deadline) return false;
-      ws_.wait_until(std::min(deadline, dds_time() + DDS_MSECS(200)));
+      node_->waitset().wait_until(std::min(deadline, dds_time() + DDS_MSECS(200)));
     }
   }
 
@@ -127,12 +133,34 @@ class World {
       m.orientation = {0.0, 0.0, 0.0, 1.0};
       if (pose_writers_[i]->write(m)) ++poses_sent_;
     }
+    last_pose_stamp_ = t;
+    if (k >= sc_.steps()) end_poses();  // the last pose of the run
+    publish_anchor_states(t, measured_);
+  }
+
+  //! The end of the run, in-band: every pose instance is unregistered right after the last pose,
+  //! so each agent learns it in order with the data (after that pose, whatever the scheduling)
+  //! and stops once it has answered it, instead of ticking on with a stale pose while the world
+  //! writes its outputs (those ticks were the realtime "missed deadlines" of the first bench).
+  //! Unregistering is immediate (deleting a writer lingers until its data is acknowledged).
+  void end_poses() {
+    if (poses_ended_) return;
+    poses_ended_ = true;
+    PoseMsg last{};
+    for (int i = 0; i < n_; ++i) {
+      last.id = i;
+      pose_writers_[i]->unregister(last);
+    }
+  }
+
+  //! The states of the uncontrolled (hovering) quadcopters at time t: position, a zero plan.
+  void publish_anchor_states(double t, std::span<const Eigen::Vector3d> position) {
     const bool share = sc_.controller.architecture == Architecture::kDistributed;
     for (auto& [i, w] : state_writers_) {
       AgentMessage m;
       m.id = i;
       m.stamp = t;
-      m.position = measured_[i];
+      m.position = position[i];
       m.plan_stamp = t;
       m.plan_length = share ? sc_.controller.control_horizon : 0;  // hovering: a zero plan, truthfully
       to_dds(m, state_out_);
@@ -210,7 +238,7 @@ class World {
           ++timeouts_;
           break;
         }
-        ws_.wait_until(std::min(deadline, dds_time() + DDS_MSECS(200)));
+        node_->waitset().wait_until(std::min(deadline, dds_time() + DDS_MSECS(200)));
       }
       take_commands(static_cast<double>(k) * dt_, true, k);
       record(k);
@@ -232,12 +260,17 @@ class World {
       while (dds_time() < tick) {
         ingest();
         if (detail::stop_requested()) return false;
-        ws_.wait_until(tick);
+        node_->waitset().wait_until(tick);
       }
       ingest();
-      if (static_cast<double>(dds_time() - tick) * 1e-9 * opt_.speed > 0.5 * dt_) ++late_ticks_;
+      const dds_time_t woke = dds_time();
+      tick_late_.record(static_cast<double>(woke - tick) * 1e-3);
+      if (static_cast<double>(woke - tick) * 1e-9 * opt_.speed > 0.5 * dt_) ++late_ticks_;
       if (k > 0) {  // u(k-1): the latest commands, applied over [t_k-1, t_k)
         const double t_prev = static_cast<double>(k - 1) * dt_;
+        // The deadline as the vehicle sees it: the command answering pose k-1 is in by tick k.
+        for (int i = 0; i < n_; ++i)
+          if (sc_.agents[i].controlled && !(have_cmd_[i] && cmd_[i].stamp >= t_prev - 1e-9)) ++unanswered_;
         take_commands(t_prev, false, k - 1);
         record(k - 1);
         const bool stop = settled();
@@ -278,6 +311,10 @@ class World {
     j["held_vehicle_steps"] = held_;
     j["lockstep_timeouts"] = timeouts_;
     j["late_ticks"] = late_ticks_;
+    j["tick_late_us"] = {{"count", tick_late_.count()}, {"p50", tick_late_.quantile(0.5)}, {"p99", tick_late_.quantile(0.99)},
+                         {"p999", tick_late_.quantile(0.999)}, {"max", tick_late_.max()}};
+    j["last_pose_stamp"] = last_pose_stamp_;
+    j["unanswered_vehicle_ticks"] = unanswered_;
     j["cpu_s"] = process_cpu_seconds();
     sim::write_file_atomic(opt_.out + "/world.json", j.dump(2) + "\n");
   }
@@ -289,9 +326,7 @@ class World {
   std::unique_ptr<sim::Plant> plant_;
   std::mt19937_64 noise_;
   std::normal_distribution<double> gauss_{0.0, 1.0};
-  std::unique_ptr<Participant> participant_;
-  GuardCondition guard_;
-  WaitSet ws_;
+  std::unique_ptr<Node> node_;  //!< participant, stop guard, wait set (declared before the endpoints)
   std::vector<std::unique_ptr<Writer<PoseMsg>>> pose_writers_;
   std::vector<std::pair<int, std::unique_ptr<Writer<AgentStateMsg>>>> state_writers_;
   std::vector<std::unique_ptr<Reader<VelocityCommandMsg>>> cmds_;  //!< (n) null if uncontrolled
@@ -304,6 +339,10 @@ class World {
   sim::Trajectory traj_;
   AgentStateMsg state_out_{};
   dds_time_t epoch_ = 0;
+  LatencyHistogram tick_late_;  //!< [us] realtime: wake-up lateness at each tick
+  double last_pose_stamp_ = -1.0;
+  bool poses_ended_ = false;
+  std::int64_t unanswered_ = 0;  //!< realtime: vehicle-ticks without the answer to the previous pose
   int settled_ = 0;
   std::int64_t poses_sent_ = 0, cmds_received_ = 0, bad_cmds_ = 0, held_ = 0, timeouts_ = 0, late_ticks_ = 0;
 };

@@ -107,6 +107,9 @@ class Writer {
   }
   //! Returns false (never throws) if DDS refused the sample.
   bool write(const T& sample) const { return dds_write(writer_.get(), &sample) == DDS_RETCODE_OK; }
+  //! Unregisters the (key-less) instance: readers see it without writers, in-band after the last
+  //! sample, at once (deleting the writer instead lingers until its data is acknowledged).
+  bool unregister(const T& sample) const { return dds_unregister_instance(writer_.get(), &sample) == DDS_RETCODE_OK; }
   //! Number of readers currently matched.
   int matched() const {
     dds_publication_matched_status_t s{};
@@ -140,12 +143,21 @@ class Reader {
   //! one, oldest first. Returns the number of valid samples. No allocation.
   template <class F>
   int take(F&& f) {
+    return take(std::forward<F>(f), [](const dds_sample_info_t&) {});
+  }
+  //! As take(f), and calls g(const dds_sample_info_t&) for each sample without data (an instance
+  //! disposed or left without writers, in order with the data: a writer's end is seen in-band).
+  template <class F, class G>
+  int take(F&& f, G&& g) {
     int n = 0;
     for (;;) {
       const dds_return_t got = dds_take(reader_.get(), samples_->ptrs.data(), samples_->info.data(), kBatch, kBatch);
       if (got <= 0) break;
       for (int i = 0; i < got; ++i) {
-        if (!samples_->info[i].valid_data) continue;
+        if (!samples_->info[i].valid_data) {
+          g(samples_->info[i]);
+          continue;
+        }
         f(samples_->data[i], samples_->info[i]);
         ++n;
       }

@@ -20,6 +20,7 @@
 #include <fmpc/net/config.hpp>
 #include <fmpc/sim/scenario.hpp>
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -72,6 +73,8 @@ struct LaunchOptions {
   double restart_after = -1.0;    //!< [s] simulated; >= 0: a killed agent is started again after this
   double timeout = 600.0;         //!< [s wall] everything is killed after this
   std::string executable;         //!< the fmpc binary (default: this process's)
+  //! Called with the simulated time whenever the launcher's clock (the poses) advances.
+  std::function<void(double t)> on_time;
 };
 
 //! `fmpc launch`: world + one agent process per controlled quadcopter, faults, outputs gathered
