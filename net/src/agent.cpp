@@ -44,6 +44,7 @@ struct Neighbour {
   bool lost = false;                     //!< currently treated as a static obstacle
   double lost_since = 0.0;
   std::int64_t stale_steps = 0, lost_steps = 0;
+  std::int64_t planless_steps = 0;       //!< steps it was handed to the controller without a plan
   int matched = 0;                       //!< writers matched on its topic (0: gone)
 };
 
@@ -311,6 +312,7 @@ class Agent {
   void run_lockstep() {
     long done = -1;
     for (;;) {
+      if (opt_.probe) opt_.probe->begin(done + 1);
       // The next pose, then the other poses of that step and the neighbours' states of the previous.
       dds_time_t new_pose_at = 0;
       bool timed_out = false;
@@ -330,8 +332,10 @@ class Agent {
         node_->waitset().wait(DDS_MSECS(200));
       }
       if (timed_out) ++missed_deadlines_;
+      const long period = done + 1;
       done = pose_[id_].step;
       step(pose_[id_].stamp, done, pose_[id_].stamp);
+      if (opt_.probe) opt_.probe->end(period);
     }
   }
 
@@ -349,6 +353,8 @@ class Agent {
     }
     long k = static_cast<long>(std::floor(now_sim() / dt_ - kPhase)) + 1;
     for (;;) {
+      const long period = k;
+      if (opt_.probe) opt_.probe->begin(period);
       const double t_tick = (static_cast<double>(k) + kPhase) * dt_;
       const dds_time_t tick = wall_of(t_tick);
       while (dds_time() < tick) {
@@ -378,6 +384,7 @@ class Agent {
       }
       if (!have_pose_[id_]) {
         ++k;
+        if (opt_.probe) opt_.probe->end(period);
         continue;
       }
       const double t_pose = pose_[id_].stamp;
@@ -401,6 +408,7 @@ class Agent {
       for (long m = k + 1; m < next; ++m)
         record_miss(MissKind::kSkipped, m, (static_cast<double>(m) + kPhase) * dt_, t_pose, wake_ms, late_ms);
       k = std::max(k + 1, next);
+      if (opt_.probe) opt_.probe->end(period);
     }
   }
 
@@ -446,6 +454,7 @@ class Agent {
       AgentMessage& m = inbox_.emplace_back();
       if (s.have) {
         m = s.latest;
+        if (m.plan_length == 0) ++s.planless_steps;
         if (mocap && pose_ok && pose_[s.id].stamp >= m.stamp - kEps) {
           m.position = from_dds(pose_[s.id].position);
           m.stamp = pose_[s.id].stamp;
@@ -459,6 +468,7 @@ class Agent {
         m.position = from_dds(pose_[s.id].position);
         m.plan_stamp = m.stamp;
         m.plan_length = 0;
+        ++s.planless_steps;
       } else {
         inbox_.pop_back();
       }
@@ -565,7 +575,8 @@ class Agent {
     j["statuses"] = {{"optimal", statuses_[0]}, {"relaxed", statuses_[1]}, {"fallback", statuses_[2]}};
     nlohmann::json nb = nlohmann::json::array();
     for (const auto& s : neighbours_)
-      nb.push_back({{"id", s->id}, {"predicted_steps", s->stale_steps}, {"lost_steps", s->lost_steps}});
+      nb.push_back({{"id", s->id}, {"predicted_steps", s->stale_steps}, {"lost_steps", s->lost_steps},
+                    {"planless_steps", s->planless_steps}});
     j["neighbours"] = nb;
     nlohmann::json ev = nlohmann::json::array();
     for (const auto& e : events_)

@@ -15,3 +15,16 @@ if(TARGET fmpc_sim)
   add_dependencies(net_launch_test fmpc)
   gtest_discover_tests(net_launch_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 150 LABELS net)
 endif()
+
+# The agent's steady-state loop allocates nothing: its own executable, where alloc_hooks.c
+# interposes the malloc family (C, without our C++ warning flags) and operator new is replaced.
+if(TARGET fmpc_sim)
+  add_library(fmpc_net_alloc_hooks STATIC alloc_hooks.c)
+  add_executable(net_alloc_test test_alloc.cpp)
+  target_link_libraries(net_alloc_test PRIVATE fmpc_net_alloc_hooks fmpc::net fmpc::sim GTest::gtest GTest::gtest_main
+                                               fmpc_warnings ${CMAKE_DL_LIBS})
+  target_compile_definitions(net_alloc_test PRIVATE FMPC_EXECUTABLE="$<TARGET_FILE:fmpc>")
+  target_compile_options(net_alloc_test PRIVATE -Wno-mismatched-new-delete)  # operator new over malloc, delete over free
+  add_dependencies(net_alloc_test fmpc)
+  gtest_discover_tests(net_alloc_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 150 LABELS net)
+endif()

@@ -204,6 +204,43 @@ TEST(Launch, LockstepWithoutNoiseEqualsTheSimulatorStepForStep) {
   EXPECT_EQ(r.messages["totals"]["dropped_invalid"], 0);
 }
 
+TEST(Launch, HoveringAnchorSharesItsZeroPlanFromTheFirstStepAsInProcess) {
+  // Sec. 4.3.2's three Bebops, quadcopter 2 the uncontrolled anchor. In-process, the anchor's
+  // message carries a zero plan from step 0 on; a controlled neighbour's carries none at step 0
+  // (it has not planned yet). Oracle: the Simulator's observer sees, per (receiver, neighbour),
+  // how many steps a message had no plan; each agent process reports the same count, and the
+  // positions are equal step for step.
+  sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/bebop_column.yaml"));
+  sc.noise.position_stddev = 0.0;
+  sc.duration = 2.0;  // 21 steps
+  ASSERT_FALSE(sc.agents[2].controlled);
+  std::map<std::pair<int, int>, int> planless;  // (receiver, sender) -> steps without a plan
+  sim::SimulatorOptions so;
+  so.threads = 1;
+  so.observer = [&](int i, const StepInput& in) {
+    for (const auto& m : in.messages) planless[{i, m.id}] += m.plan_length == 0 ? 1 : 0;
+  };
+  sim::Simulator s(sc, so);
+  const sim::Trajectory& t = s.run();
+  EXPECT_EQ((planless[{0, 2}]), 0) << "in-process the anchor always shares a (zero) plan";
+  EXPECT_EQ((planless[{0, 1}]), 1) << "in-process a controlled neighbour has no plan at step 0 only";
+  Launch l("anchor", sc, {"--mode", "lockstep"});
+  const LaunchRun r = l.finish(90);
+  ASSERT_TRUE(r.messages.is_object());
+  int checked = 0;
+  for (const auto& a : r.messages["agents"])
+    for (const auto& nb : a["neighbours"]) {
+      const int i = a["agent"].get<int>(), j = nb["id"].get<int>();
+      EXPECT_EQ(nb["planless_steps"].get<int>(), (planless[{i, j}])) << "agent " << i << " neighbour " << j;
+      ++checked;
+    }
+  EXPECT_EQ(checked, 4);  // 0 <- {1, 2}, 1 <- {0, 2}
+  ASSERT_EQ(static_cast<int>(r.x.size()), t.records());
+  for (int k = 0; k < t.records(); ++k)
+    for (int i = 0; i < sc.size(); ++i)
+      ASSERT_LE((r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff(), 1e-9) << "step " << k << " agent " << i;
+}
+
 TEST(Launch, RealtimeReachesTheFormationWithoutCollisionOrLostLink) {
   const sim::Scenario sc = test_scenario(30.0);
   Launch l("realtime", sc, {"--mode", "realtime"});

@@ -30,6 +30,16 @@ enum class TimingMode { kLockstep, kRealtime };
 const char* to_string(TimingMode);
 TimingMode parse_mode(const std::string& s);  //!< throws std::invalid_argument
 
+//! Tests (net/tests/test_alloc.cpp): told when each control period of an in-process agent
+//! begins and ends (realtime: a tick, from the wait to the sent command; lockstep: a step, from
+//! the wait for its pose to the sent command). Called on the agent's thread; must not allocate.
+class LoopProbe {
+ public:
+  virtual ~LoopProbe() = default;
+  virtual void begin(long period) = 0;
+  virtual void end(long period) = 0;
+};
+
 struct RuntimeOptions {
   DdsOptions dds;
   TimingMode mode = TimingMode::kLockstep;
@@ -50,6 +60,7 @@ struct RuntimeOptions {
   std::string stats;              //!< agent: write its statistics (JSON) here at exit
   std::string out;                //!< world: write trajectory.csv, summary.json, world.json here
   std::uint64_t seed = 0;         //!< drop decisions (0: the scenario's seed)
+  LoopProbe* probe = nullptr;     //!< tests only (in-process agent); not an option of the commands
 
   void validate() const;          //!< throws std::invalid_argument naming the option and value
 };
