@@ -513,13 +513,22 @@ class Agent {
       if (state_writer_.write(state_out_)) ++sent_states_;
       last_sent_stamp_ = t;
     }
-    VelocityCommandMsg c{};
+    VelocityCommandMsg& c = cmd_out_;
     c.id = id_;
     c.step = k;
     c.stamp = t;
     c.velocity = to_dds(u);
     c.status = status;
     c.solve_us = out.solve_us;
+    // The plan it starts, for a vehicle whose next command is late (none if anything is not finite).
+    c.plan_length = 0;
+    const int len = static_cast<int>(std::min<size_t>(out.plan.size(), static_cast<size_t>(kMaxHorizon)));
+    bool finite = out.command.allFinite();
+    for (int s = 0; s < len; ++s) finite = finite && out.plan[s].allFinite();
+    if (finite) {
+      for (int s = 0; s < len; ++s) c.plan[s] = to_dds(out.plan[s]);
+      c.plan_length = len;
+    }
     if (cmd_writer_.write(c)) ++sent_cmds_;
     ++steps_;
   }
@@ -630,6 +639,7 @@ class Agent {
   size_t base_obstacles_ = 0;
   AgentMessage scratch_;
   AgentStateMsg state_out_{};
+  VelocityCommandMsg cmd_out_{};
 
   std::int64_t received_ = 0, dropped_injected_ = 0, queue_overflow_ = 0, bad_poses_ = 0;
   std::int64_t sent_states_ = 0, sent_cmds_ = 0, steps_ = 0, missed_deadlines_ = 0, stale_pose_ticks_ = 0;

@@ -131,7 +131,11 @@ class World {
       m.stamp = t;
       m.position = to_dds(p);
       m.orientation = {0.0, 0.0, 0.0, 1.0};
-      if (pose_writers_[i]->write(m)) ++poses_sent_;
+      // Realtime: source timestamp = the tick the pose was measured at, so that every agent's
+      // clock (epoch = source time - stamp) is the world's, however late this write runs.
+      const bool ok = epoch_ != 0 ? pose_writers_[i]->write(m, epoch_ + static_cast<dds_time_t>(t / opt_.speed * 1e9))
+                                  : pose_writers_[i]->write(m);
+      if (ok) ++poses_sent_;
     }
     last_pose_stamp_ = t;
     if (k >= sc_.steps()) end_poses();  // the last pose of the run
@@ -179,9 +183,19 @@ class World {
       }
       const bool fresh = have_cmd_[i] && (lockstep ? cmd_[i].step == k : cmd_[i].stamp >= t - opt_.cmd_timeout - 1e-9);
       if (fresh) {
-        u_[i] = from_dds(cmd_[i].velocity);
-        status_[i] = sim::agent_status(static_cast<StepStatus>(std::min<int>(cmd_[i].status, 2)));
-        solve_us_[i] = static_cast<float>(cmd_[i].solve_us);
+        const VelocityCommandMsg& c = cmd_[i];
+        u_[i] = from_dds(c.velocity);
+        status_[i] = sim::agent_status(static_cast<StepStatus>(std::min<int>(c.status, 2)));
+        solve_us_[i] = static_cast<float>(c.solve_us);
+        // Realtime, the answer to the pose of t not in: follow the plan of the latest command
+        // (plan[s] over [stamp + sT, stamp + (s+1)T), the last held), where the controller and
+        // the neighbours predict this vehicle, rather than repeat that command.
+        const long s = std::lround((t - c.stamp) / dt_);
+        if (!lockstep && s > 0) {
+          ++plan_followed_;
+          if (c.plan_length > 0 && c.plan_length <= kMaxHorizon)
+            u_[i] = from_dds(c.plan[std::min<long>(s, c.plan_length - 1)]);
+        }
       } else {
         u_[i].setZero();  // no (fresh) command: the vehicle hovers
         status_[i] = sim::AgentStatus::kFallback;
@@ -300,6 +314,7 @@ class World {
           exact += line;
         }
       sim::write_file_atomic(opt_.out + "/positions_exact.csv", exact);
+      plant_->write_outputs(opt_.out);  // the rigid-body plant: vehicles.csv
     }
     nlohmann::json j;
     j["mode"] = to_string(opt_.mode);
@@ -315,6 +330,7 @@ class World {
                          {"p999", tick_late_.quantile(0.999)}, {"max", tick_late_.max()}};
     j["last_pose_stamp"] = last_pose_stamp_;
     j["unanswered_vehicle_ticks"] = unanswered_;
+    j["plan_followed_vehicle_ticks"] = plan_followed_;
     j["cpu_s"] = process_cpu_seconds();
     sim::write_file_atomic(opt_.out + "/world.json", j.dump(2) + "\n");
   }
@@ -343,6 +359,7 @@ class World {
   double last_pose_stamp_ = -1.0;
   bool poses_ended_ = false;
   std::int64_t unanswered_ = 0;  //!< realtime: vehicle-ticks without the answer to the previous pose
+  std::int64_t plan_followed_ = 0;  //!< realtime: vehicle-ticks flown on the latest command's plan
   int settled_ = 0;
   std::int64_t poses_sent_ = 0, cmds_received_ = 0, bad_cmds_ = 0, held_ = 0, timeouts_ = 0, late_ticks_ = 0;
 };

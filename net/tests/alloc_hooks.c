@@ -25,6 +25,9 @@ static struct {
   unsigned long lo, hi;
 } g_ddsc[8], g_exe[8];
 static int g_n_ddsc, g_n_exe;
+static unsigned long g_exe_base;
+static unsigned long g_culprits[16];
+static int g_n_culprits;
 
 static int in_ranges(unsigned long a, const void* ranges, int n) {
   const struct {
@@ -42,6 +45,10 @@ static void note(const void* caller) {
   const int thread = g_loop_thread ? FMPC_ALLOC_LOOP_THREAD : FMPC_ALLOC_OTHER_THREADS;
   if (thread == FMPC_ALLOC_OTHER_THREADS && !g_window) return;
   __atomic_fetch_add(&g_counts[thread][who], 1, __ATOMIC_RELAXED);
+  if (thread == FMPC_ALLOC_LOOP_THREAD && who == FMPC_ALLOC_OURS) {
+    const int n = __atomic_fetch_add(&g_n_culprits, 1, __ATOMIC_RELAXED);
+    if (n < 16) g_culprits[n] = a - g_exe_base;
+  }
 }
 
 void* malloc(size_t n) {
@@ -86,6 +93,7 @@ static int collect(struct dl_phdr_info* info, size_t size, void* data) {
     const ElfW(Phdr)* ph = &info->dlpi_phdr[i];
     if (ph->p_type != PT_LOAD || !(ph->p_flags & PF_X)) continue;
     const unsigned long lo = info->dlpi_addr + ph->p_vaddr, hi = lo + ph->p_memsz;
+    if (exe) g_exe_base = info->dlpi_addr;
     if (exe && g_n_exe < 8) {
       g_exe[g_n_exe].lo = lo;
       g_exe[g_n_exe++].hi = hi;
@@ -107,3 +115,11 @@ void fmpc_alloc_loop_thread(int on) { g_loop_thread = on; }
 void fmpc_alloc_window(int on) { g_window = on; }
 long fmpc_alloc_count(int thread, int who) { return __atomic_load_n(&g_counts[thread][who], __ATOMIC_RELAXED); }
 int fmpc_alloc_in_loop_thread(void) { return g_loop_thread; }
+
+int fmpc_alloc_culprits(unsigned long* out, int max) {
+  int n = __atomic_load_n(&g_n_culprits, __ATOMIC_RELAXED);
+  if (n > 16) n = 16;
+  if (n > max) n = max;
+  for (int i = 0; i < n; ++i) out[i] = g_culprits[i];
+  return n;
+}

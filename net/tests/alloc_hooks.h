@@ -19,6 +19,9 @@ int fmpc_alloc_in_loop_thread(void);
 void fmpc_alloc_window(int on);
 /* malloc-family calls so far, by thread (FMPC_ALLOC_*_THREAD*) and caller (FMPC_ALLOC_OURS...). */
 long fmpc_alloc_count(int thread, int who);
+/* Offsets in the executable (for addr2line -f -i -e) of the first callers counted as ours in
+ * the loop thread; returns how many. */
+int fmpc_alloc_culprits(unsigned long* out, int max);
 /* glibc's allocator, not counted (for the replacement operator new). */
 void* fmpc_alloc_raw(size_t n);
 void* fmpc_alloc_raw_aligned(size_t alignment, size_t n);

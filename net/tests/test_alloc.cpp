@@ -168,6 +168,10 @@ void report(const char* what, const CountingProbe& p) {
               t.c[FMPC_ALLOC_OTHER_THREADS][FMPC_ALLOC_CYCLONE], t.c[FMPC_ALLOC_OTHER_THREADS][FMPC_ALLOC_CYCLONE] / n);
   std::printf("  other threads, not Cyclone's code: malloc %ld, operator new %ld\n",
               t.c[FMPC_ALLOC_OTHER_THREADS][FMPC_ALLOC_OURS] + t.c[FMPC_ALLOC_OTHER_THREADS][FMPC_ALLOC_OTHER], t.new_window);
+  unsigned long where[16];
+  const int n_where = fmpc_alloc_culprits(where, 16);
+  for (int i = 0; i < n_where; ++i)
+    std::printf("  our malloc called from executable offset 0x%lx (addr2line -f -i -C -e net_alloc_test 0x%lx)\n", where[i], where[i]);
 }
 
 TEST(AgentAllocations, CountersSeeOursAndCyclonesSeparately) {

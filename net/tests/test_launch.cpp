@@ -241,6 +241,41 @@ TEST(Launch, HoveringAnchorSharesItsZeroPlanFromTheFirstStepAsInProcess) {
       ASSERT_LE((r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff(), 1e-9) << "step " << k << " agent " << i;
 }
 
+TEST(Launch, RigidBodyWorldInLockstepEqualsTheSimulatorStepForStep) {
+  // `fmpc world` flying MuJoCo rigid bodies (issue 5's plant, dynamics: {model: mujoco}): the
+  // Gazebo column at 5 m/s, noise off, until settled. Both sides are deterministic (the same
+  // plant code, single-threaded physics, the same commands), so the positions must equal the
+  // in-process Simulator's (what `fmpc run` flies) step for step; and the run itself must be
+  // sane: formation reached, no pair closer than D, the column's clearance kept.
+  sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/gazebo_column_mujoco.yaml"));
+  ASSERT_EQ(sc.dynamics.model, "mujoco");
+  sc.noise.position_stddev = 0.0;
+  sc.duration = 12.0;
+  sc.success.stop_when_settled = true;
+  Launch l("mujoco", sc, {"--mode", "lockstep"});
+  const LaunchRun r = l.finish(90);
+  sim::Simulator s(sc);
+  const sim::Trajectory& t = s.run();
+  ASSERT_EQ(static_cast<int>(r.x.size()), t.records());
+  double worst = 0.0;
+  for (int k = 0; k < t.records(); ++k)
+    for (int i = 0; i < sc.size(); ++i) {
+      worst = std::max(worst, (r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff());
+      ASSERT_LE((r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff(), 1e-9) << "step " << k << " agent " << i;
+    }
+  std::printf("rigid bodies: %d steps, largest position difference to the simulator %.3g m\n", t.records(), worst);
+  const double D = sc.controller.collision.safety_distance;
+  EXPECT_GE(min_pair_distance(r, sc), D);
+  EXPECT_GE(min_obstacle_clearance(r, sc), D);
+  EXPECT_LE(final_formation_error(r, sc), sc.success.formation_tolerance);
+  EXPECT_LT(t.records(), sc.steps() + 1) << "expected to settle before the end";
+  // The rigid-body plant's own record: one row per quadcopter per step.
+  std::ifstream v(r.dir + "/vehicles.csv");
+  int lines = 0;
+  for (std::string line; std::getline(v, line);) ++lines;
+  EXPECT_EQ(lines, 1 + t.records() * sc.size());
+}
+
 TEST(Launch, RealtimeReachesTheFormationWithoutCollisionOrLostLink) {
   const sim::Scenario sc = test_scenario(30.0);
   Launch l("realtime", sc, {"--mode", "realtime"});

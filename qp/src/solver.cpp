@@ -478,7 +478,10 @@ struct Solver::Impl {
     // Unconstrained optimum x0 = -H^-1 f = -J0 J0' f (= -L^-T L^-1 f).
     if (j0_ready) {
       tmp.head(n).noalias() = J0.topLeftCorner(n, n).transpose() * f;
-      x0.head(n).noalias() = -(J0.topLeftCorner(n, n) * tmp.head(n));
+      // Product, then negation in place: -(product) is evaluated into a heap temporary (Eigen's
+      // malloc, invisible to an operator-new counter; net/tests/test_alloc.cpp caught it).
+      x0.head(n).noalias() = J0.topLeftCorner(n, n) * tmp.head(n);
+      x0.head(n) = -x0.head(n);
     } else {
       x0.head(n) = -f;
       L.topLeftCorner(n, n).triangularView<Eigen::Lower>().solveInPlace(x0.head(n));

@@ -107,6 +107,9 @@ class Writer {
   }
   //! Returns false (never throws) if DDS refused the sample.
   bool write(const T& sample) const { return dds_write(writer_.get(), &sample) == DDS_RETCODE_OK; }
+  //! As write(), with the source timestamp `at` [ns, dds_time() clock]: the time the sample is
+  //! of (a pose: when it was measured), not when it was written.
+  bool write(const T& sample, dds_time_t at) const { return dds_write_ts(writer_.get(), &sample, at) == DDS_RETCODE_OK; }
   //! Unregisters the (key-less) instance: readers see it without writers, in-band after the last
   //! sample, at once (deleting the writer instead lingers until its data is acknowledged).
   bool unregister(const T& sample) const { return dds_unregister_instance(writer_.get(), &sample) == DDS_RETCODE_OK; }
