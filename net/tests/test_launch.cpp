@@ -204,6 +204,78 @@ TEST(Launch, LockstepWithoutNoiseEqualsTheSimulatorStepForStep) {
   EXPECT_EQ(r.messages["totals"]["dropped_invalid"], 0);
 }
 
+TEST(Launch, HoveringAnchorSharesItsZeroPlanFromTheFirstStepAsInProcess) {
+  // Sec. 4.3.2's three Bebops, quadcopter 2 the uncontrolled anchor. In-process, the anchor's
+  // message carries a zero plan from step 0 on; a controlled neighbour's carries none at step 0
+  // (it has not planned yet). Oracle: the Simulator's observer sees, per (receiver, neighbour),
+  // how many steps a message had no plan; each agent process reports the same count, and the
+  // positions are equal step for step.
+  sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/bebop_column.yaml"));
+  sc.noise.position_stddev = 0.0;
+  sc.duration = 2.0;  // 21 steps
+  ASSERT_FALSE(sc.agents[2].controlled);
+  std::map<std::pair<int, int>, int> planless;  // (receiver, sender) -> steps without a plan
+  sim::SimulatorOptions so;
+  so.threads = 1;
+  so.observer = [&](int i, const StepInput& in) {
+    for (const auto& m : in.messages) planless[{i, m.id}] += m.plan_length == 0 ? 1 : 0;
+  };
+  sim::Simulator s(sc, so);
+  const sim::Trajectory& t = s.run();
+  EXPECT_EQ((planless[{0, 2}]), 0) << "in-process the anchor always shares a (zero) plan";
+  EXPECT_EQ((planless[{0, 1}]), 1) << "in-process a controlled neighbour has no plan at step 0 only";
+  Launch l("anchor", sc, {"--mode", "lockstep"});
+  const LaunchRun r = l.finish(90);
+  ASSERT_TRUE(r.messages.is_object());
+  int checked = 0;
+  for (const auto& a : r.messages["agents"])
+    for (const auto& nb : a["neighbours"]) {
+      const int i = a["agent"].get<int>(), j = nb["id"].get<int>();
+      EXPECT_EQ(nb["planless_steps"].get<int>(), (planless[{i, j}])) << "agent " << i << " neighbour " << j;
+      ++checked;
+    }
+  EXPECT_EQ(checked, 4);  // 0 <- {1, 2}, 1 <- {0, 2}
+  ASSERT_EQ(static_cast<int>(r.x.size()), t.records());
+  for (int k = 0; k < t.records(); ++k)
+    for (int i = 0; i < sc.size(); ++i)
+      ASSERT_LE((r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff(), 1e-9) << "step " << k << " agent " << i;
+}
+
+TEST(Launch, RigidBodyWorldInLockstepEqualsTheSimulatorStepForStep) {
+  // `fmpc world` flying MuJoCo rigid bodies (issue 5's plant, dynamics: {model: mujoco}): the
+  // Gazebo column at 5 m/s, noise off, until settled. Both sides are deterministic (the same
+  // plant code, single-threaded physics, the same commands), so the positions must equal the
+  // in-process Simulator's (what `fmpc run` flies) step for step; and the run itself must be
+  // sane: formation reached, no pair closer than D, the column's clearance kept.
+  sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/gazebo_column_mujoco.yaml"));
+  ASSERT_EQ(sc.dynamics.model, "mujoco");
+  sc.noise.position_stddev = 0.0;
+  sc.duration = 12.0;
+  sc.success.stop_when_settled = true;
+  Launch l("mujoco", sc, {"--mode", "lockstep"});
+  const LaunchRun r = l.finish(90);
+  sim::Simulator s(sc);
+  const sim::Trajectory& t = s.run();
+  ASSERT_EQ(static_cast<int>(r.x.size()), t.records());
+  double worst = 0.0;
+  for (int k = 0; k < t.records(); ++k)
+    for (int i = 0; i < sc.size(); ++i) {
+      worst = std::max(worst, (r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff());
+      ASSERT_LE((r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff(), 1e-9) << "step " << k << " agent " << i;
+    }
+  std::printf("rigid bodies: %d steps, largest position difference to the simulator %.3g m\n", t.records(), worst);
+  const double D = sc.controller.collision.safety_distance;
+  EXPECT_GE(min_pair_distance(r, sc), D);
+  EXPECT_GE(min_obstacle_clearance(r, sc), D);
+  EXPECT_LE(final_formation_error(r, sc), sc.success.formation_tolerance);
+  EXPECT_LT(t.records(), sc.steps() + 1) << "expected to settle before the end";
+  // The rigid-body plant's own record: one row per quadcopter per step.
+  std::ifstream v(r.dir + "/vehicles.csv");
+  int lines = 0;
+  for (std::string line; std::getline(v, line);) ++lines;
+  EXPECT_EQ(lines, 1 + t.records() * sc.size());
+}
+
 TEST(Launch, RealtimeReachesTheFormationWithoutCollisionOrLostLink) {
   const sim::Scenario sc = test_scenario(30.0);
   Launch l("realtime", sc, {"--mode", "realtime"});
