@@ -788,11 +788,17 @@ bool Controller::Impl::certify_infeasible() const {
 // blockdiag(L, sqrt(kSlackQuadratic) I)): no second factorisation, and one per step, not one per
 // screening pass.
 bool Controller::Impl::prepare_solver(int nq) {
-  auto L = Lq.topLeftCorner(nq, nq);
-  L.setZero();
-  L.topLeftCorner(n, n).triangularView<Eigen::Lower>() = llt.matrixLLT();
-  for (int g = n; g < nq; ++g) L(g, g) = std::sqrt(kSlackQuadratic);
-  prepared_nq = solver.prepare_factor(L) == qp::Status::kOptimal ? nq : 0;
+  qp::Status st;
+  if (nq == n) {
+    st = solver.prepare_factor(llt.matrixLLT());  // its strict upper triangle is ignored
+  } else {
+    auto L = Lq.topLeftCorner(nq, nq);
+    L.topLeftCorner(n, n) = llt.matrixLLT();
+    L.bottomRows(nq - n).setZero();
+    for (int g = n; g < nq; ++g) L(g, g) = std::sqrt(kSlackQuadratic);
+    st = solver.prepare_factor(L);
+  }
+  prepared_nq = st == qp::Status::kOptimal ? nq : 0;
   return prepared_nq == nq;
 }
 
@@ -1022,9 +1028,11 @@ void Controller::Impl::enter_relaxed() {
   relaxed_active = true;
   overflow = false;
   const int n_max = static_cast<int>(Hq.rows());
-  Hq.setZero();
-  Hq.topLeftCorner(n, n) = H;
-  for (int g = n; g < n_max; ++g) Hq(g, g) = kSlackQuadratic;
+  if (!s.fast_path || sink) {  // the fast path hands the solver its factor; Hq is for the dump
+    Hq.setZero();
+    Hq.topLeftCorner(n, n) = H;
+    for (int g = n; g < n_max; ++g) Hq(g, g) = kSlackQuadratic;
+  }
   fq.head(n) = f;
   fq.tail(n_max - n).setConstant(kSlackLinear);
   lbq.head(n) = lb;

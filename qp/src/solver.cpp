@@ -633,8 +633,11 @@ struct Solver::Impl {
       L.col(j).head(j).setZero();
       L.col(j).segment(j, nn - j) = Lin.col(j).segment(j, nn - j);
     }
+    // H_jj = sum_k L_jk^2, accumulated by columns (contiguous).
+    tmp.head(nn).setZero();
+    for (int k = 0; k < nn; ++k) tmp.segment(k, nn - k) += L.col(k).segment(k, nn - k).cwiseAbs2();
     for (int j = 0; j < nn; ++j) {
-      const double hjj = L.row(j).head(j + 1).squaredNorm();
+      const double hjj = tmp(j);
       if (!(L(j, j) * L(j, j) > kPivot * hjj) || !(hjj > 0.0)) return Status::kNonConvex;
     }
     n = nn;
