@@ -988,7 +988,7 @@ void Controller::Impl::clear_selection() {
   n_slots = 0;
   relaxed_active = false;
   prepared_nq = 0;
-  guess_pending = s.fast_path;
+  guess_pending = false;  // set for the relaxed QP (solve_screened)
   for (auto& mem : memory) ++mem.age;
 }
 
@@ -1099,7 +1099,9 @@ bool Controller::Impl::solve_screened(bool relaxed, bool screen, int& iterations
       return false;
     }
     if (done) {
-      remember_active(relaxed);
+      // Relaxed QPs only: for the plain QPs (few active rows, robust formulation) a remembered
+      // set that fails its check costs more than the cold solve (measured: p99 +30 %).
+      if (relaxed) remember_active(relaxed);
       return true;
     }
     if (!screen) return false;
