@@ -633,8 +633,11 @@ struct Solver::Impl {
       L.col(j).head(j).setZero();
       L.col(j).segment(j, nn - j) = Lin.col(j).segment(j, nn - j);
     }
+    // H_jj = sum_k L_jk^2, accumulated by columns (contiguous).
+    tmp.head(nn).setZero();
+    for (int k = 0; k < nn; ++k) tmp.segment(k, nn - k) += L.col(k).segment(k, nn - k).cwiseAbs2();
     for (int j = 0; j < nn; ++j) {
-      const double hjj = L.row(j).head(j + 1).squaredNorm();
+      const double hjj = tmp(j);
       if (!(L(j, j) * L(j, j) > kPivot * hjj) || !(hjj > 0.0)) return Status::kNonConvex;
     }
     n = nn;
@@ -866,6 +869,9 @@ double Solver::objective() const { return impl_->obj; }
 int Solver::iterations() const { return impl_->iterations; }
 int Solver::active_count() const { return static_cast<int>(impl_->active_out.size()); }
 std::span<const ActiveConstraint> Solver::active_set() const { return impl_->active_out; }
+Eigen::Map<const Eigen::VectorXd> Solver::active_multipliers() const {
+  return Eigen::Map<const Eigen::VectorXd>(impl_->u.data(), static_cast<Eigen::Index>(impl_->active_out.size()));
+}
 int Solver::max_n() const { return impl_->max_n; }
 int Solver::max_m() const { return impl_->max_m; }
 
