@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <cstdio>
 #include <cstdlib>
 #include <new>
 
@@ -57,6 +58,12 @@ TEST(Allocations, NoneOver1000SteadyStateSteps) {
     const long during = g_allocations.load() - before;
     EXPECT_EQ(during, 0) << to_string(form);
     EXPECT_TRUE(out.finite);
+    // The paper formulation's steps here are mostly relaxed (issue 4 fast path: certificates,
+    // relaxed QP first, remembered active sets, slack variables changing the QP size).
+    std::printf("%s: %d relaxed, %d fallback of %d control steps\n", to_string(form), out.relaxed, out.fallback, 270 * 4);
+    if (form == Formulation::kPaper) {
+      EXPECT_GT(out.relaxed, 100);
+    }
   }
 }
 
