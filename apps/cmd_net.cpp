@@ -130,6 +130,9 @@ void print_launch_summary(const std::string& out) {
               t["dropped_invalid"].get<long long>(), t["stale"].get<long long>(), t["dropped_injected"].get<long long>(),
               t["latency_us"]["p50"].get<double>(), t["latency_us"]["p99"].get<double>(),
               t["missed_deadlines"].get<long long>());
+  if (m["world"].is_object() && m["mode"] == "realtime")
+    std::printf("vehicles: %lld vehicle-ticks without the answer to the previous pose (flown on the plan), %lld hovering\n",
+                m["world"].value("unanswered_vehicle_ticks", 0LL), m["world"].value("held_vehicle_steps", 0LL));
   std::printf("outputs in %s (trajectory.csv, summary.json, messages.json, logs/)\n", out.c_str());
 }
 
@@ -312,9 +315,12 @@ int cmd_bench_dds(const Args& args) {
   if (procs > 0)
     std::printf("  CPU per agent      mean %.1f %%, max %.1f %% of one core (%.2f s / %.2f s over %.0f s)\n",
                 100.0 * cpu_sum / procs / seconds, 100.0 * cpu_max / seconds, cpu_sum / procs, cpu_max, seconds);
-  if (m["world"].is_object())
-    std::printf("  world process      CPU %.1f %%, late ticks %lld\n", 100.0 * m["world"]["cpu_s"].get<double>() / seconds,
+  if (m["world"].is_object()) {
+    std::printf("  world process      CPU %.1f %%, late ticks %lld (woke > T/2 late)\n", 100.0 * m["world"]["cpu_s"].get<double>() / seconds,
                 m["world"]["late_ticks"].get<long long>());
+    std::printf("  vehicles' view     %lld vehicle-ticks without the answer to the previous pose (flown on the plan: %lld)\n",
+                m["world"].value("unanswered_vehicle_ticks", -1LL), m["world"].value("plan_followed_vehicle_ticks", -1LL));
+  }
   // What the misses are: which agent, when, which kind, by how much.
   const double last_pose = m["world"].is_object() ? m["world"].value("last_pose_stamp", -1.0) : -1.0;
   double wake_p99 = 0, wake_max = 0, slack_min = 1e300;
@@ -323,6 +329,11 @@ int cmd_bench_dds(const Args& args) {
     wake_p99 = std::max(wake_p99, a["wake_late_us"]["p99"].get<double>());
     wake_max = std::max(wake_max, a["wake_late_us"]["max"].get<double>());
     for (const auto& e : a["misses"])
+      if (e["kind"] == "skipped")
+        std::printf("  miss: agent %2d at t = %7.2f s (tick %ld), skipped     (no step: it was still late from the tick before, "
+                    "woken %.1f ms late)\n",
+                    a["agent"].get<int>(), e["t"].get<double>(), e["tick"].get<long>(), e["wake_late_ms"].get<double>());
+      else
       std::printf("  miss: agent %2d at t = %7.2f s (tick %ld), %-11s pose stamp %7.2f, woke %6.1f ms late, "
                   "sent %6.1f ms after the deadline%s\n",
                   a["agent"].get<int>(), e["t"].get<double>(), e["tick"].get<long>(), e["kind"].get<std::string>().c_str(),
@@ -330,8 +341,11 @@ int cmd_bench_dds(const Args& args) {
                   last_pose >= 0 && e["t"].get<double>() > last_pose + sc.dt ? " (after the world's last pose)" : "");
     if (a["deadline_slack_us"]["count"].get<long long>() > 0) slack_min = std::min(slack_min, a["deadline_slack_us"]["p50"].get<double>());
   }
-  std::printf("  agent wake-up      p99 %.0f us, max %.0f us late (worst agent); tick to deadline: %.0f ms of slack\n",
-              wake_p99, wake_max, 1e3 * (1.0 - 0.5) / rate);
+  long long awaited = 0;
+  for (const auto& a : m["agents"]) awaited += a.value("late_poses_awaited", 0LL);
+  std::printf("  agent wake-up      p99 %.0f us, max %.0f us late (worst agent); tick to deadline: %.0f-%.0f ms of slack; "
+              "late poses awaited %lld\n",
+              wake_p99, wake_max, 1e3 * 0.4 / rate, 1e3 * 0.5 / rate, awaited);
   if (slept.count() > 0)
     std::printf("  baseline wake-up   p50 %.0f us, p99 %.0f us, p99.9 %.0f us, max %.0f us late: %d plain sleep_until loops "
                 "at %.0f Hz beside the run (the scheduler's share)\n",

@@ -56,14 +56,19 @@ enum class MissKind : std::uint8_t {
 };
 constexpr const char* kMissKindNames[] = {"late_pose", "late_finish", "skipped"};
 constexpr int kMaxMissEvents = 64;  //!< the first misses are kept in detail
-constexpr double kPhase = 0.5;      //!< realtime: an agent ticks half a period after the world
+constexpr double kPhase = 0.5;      //!< realtime: an agent ticks half a period after the world...
+//! ... plus (id mod kPhaseSlots) / kPhaseSlots of kPhaseSpread periods: the agents' steps spread
+//! over 10 % of the period instead of all waking at the same instant (on two cores 16 processes
+//! woken together queue for the CPU; each keeps at least 0.4 T of slack).
+constexpr int kPhaseSlots = 8;
+constexpr double kPhaseSpread = 0.1;
 //! Realtime: a pose late for the tick is awaited until this fraction of the period after the
 //! world's tick (its deadline is the next world tick, 1.0; a step takes < 1 ms).
 constexpr double kPoseCutoff = 0.9;
 
 struct MissEvent {
   MissKind kind = MissKind::kLateFinish;
-  long tick = 0;           //!< agent tick index k (at (k + kPhase) T)
+  long tick = 0;           //!< agent tick index k (at (k + phase) T)
   double t_tick = 0.0;     //!< [s] simulated time of the tick
   double t_pose = 0.0;     //!< [s] stamp of the pose used
   double wake_ms = 0.0;    //!< [ms wall] how late the agent woke for the tick
@@ -339,7 +344,7 @@ class Agent {
     }
   }
 
-  //! Realtime: tick k at (k + kPhase) T on the mocap's clock (absolute schedule: a late wake-up
+  //! Realtime: tick k at (k + phase) T on the mocap's clock (absolute schedule: a late wake-up
   //! does not shift the later ticks), compute with the latest pose, send. The deadline of a step
   //! is the world's tick after the pose it used (the world applies the latest command over the
   //! period that ends there); a step is on time if it is sent by then. Every miss is recorded
@@ -351,11 +356,12 @@ class Agent {
       if (stopping()) return;
       node_->waitset().wait(DDS_MSECS(200));
     }
-    long k = static_cast<long>(std::floor(now_sim() / dt_ - kPhase)) + 1;
+    const double phase = kPhase + kPhaseSpread * static_cast<double>(id_ % kPhaseSlots) / kPhaseSlots;
+    long k = static_cast<long>(std::floor(now_sim() / dt_ - phase)) + 1;
     for (;;) {
       const long period = k;
       if (opt_.probe) opt_.probe->begin(period);
-      const double t_tick = (static_cast<double>(k) + kPhase) * dt_;
+      const double t_tick = (static_cast<double>(k) + phase) * dt_;
       const dds_time_t tick = wall_of(t_tick);
       while (dds_time() < tick) {
         ingest();
@@ -404,9 +410,9 @@ class Agent {
         slack_.record(-late_ms * 1e3);
       }
       // Next tick in the future (ticks already passed are missed too).
-      const long next = static_cast<long>(std::floor(now_sim() / dt_ - kPhase)) + 1;
+      const long next = static_cast<long>(std::floor(now_sim() / dt_ - phase)) + 1;
       for (long m = k + 1; m < next; ++m)
-        record_miss(MissKind::kSkipped, m, (static_cast<double>(m) + kPhase) * dt_, t_pose, wake_ms, late_ms);
+        record_miss(MissKind::kSkipped, m, (static_cast<double>(m) + phase) * dt_, t_pose, wake_ms, late_ms);
       k = std::max(k + 1, next);
       if (opt_.probe) opt_.probe->end(period);
     }
