@@ -38,9 +38,11 @@ namespace {
 TEST(DynAllocation, AdvanceDoesNotAllocate) {
   mju_user_malloc = mujoco_malloc;
   mju_user_free = mujoco_free;
-  for (FeedMode feed : {FeedMode::kVelocity, FeedMode::kPosition}) {
+  for (int variant = 0; variant < 4; ++variant) {
+    const FeedMode feed = variant % 2 ? FeedMode::kPosition : FeedMode::kVelocity;
     SwarmSettings s;
     s.feed = feed;
+    s.command_ramp_time = variant >= 2 ? 0.1 : 0.0;  // command shaping on / off
     s.disturbances.wind = {1, 0, 0};
     s.disturbances.gust_stddev = 0.5;
     s.disturbances.position_noise = 0.01;
@@ -49,13 +51,16 @@ TEST(DynAllocation, AdvanceDoesNotAllocate) {
     RigidBodySwarm swarm(4, s);
     swarm.reset(Eigen::Matrix3Xd::Random(3, 4) + Eigen::Matrix3Xd::Constant(3, 4, 2.0));
     swarm.set_hold(3, true);
-    const Eigen::Matrix3Xd u = Eigen::Matrix3Xd::Constant(3, 4, 0.5);
+    Eigen::Matrix3Xd u = Eigen::Matrix3Xd::Constant(3, 4, 0.5);
     swarm.advance(u, 0.1);  // warm-up
     g_allocations = 0;
     g_counting = true;
-    for (int k = 0; k < 20; ++k) swarm.advance(u, 0.1);
+    for (int k = 0; k < 20; ++k) {
+      u(0, 0) = 0.05 * k;  // changing commands: the ramp moves
+      swarm.advance(u, 0.1);
+    }
     g_counting = false;
-    EXPECT_EQ(g_allocations.load(), 0) << "feed mode " << static_cast<int>(feed);
+    EXPECT_EQ(g_allocations.load(), 0) << "feed mode " << static_cast<int>(feed) << ", ramp " << s.command_ramp_time;
   }
   // The counter works: a swarm's setup allocates.
   g_allocations = 0;

@@ -54,6 +54,8 @@ class Cli(unittest.TestCase):
         self.assertIn("gazebo_column.yaml", names)
         for n in names:
             r = run("validate", os.path.join(folder, n))
+            if r.returncode == 2 and "dynamics.model: mujoco is not available in this build" in r.stderr:
+                continue  # a rigid-body scenario in a build with FMPC_WITH_MUJOCO=OFF: the right refusal
             self.assertEqual(r.returncode, 0, n + ": " + r.stderr)
             self.assertIn("valid", r.stdout)
 
