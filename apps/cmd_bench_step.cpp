@@ -3,7 +3,9 @@
 // a square's diagonals around a column: 3 neighbours, 1 obstacle, every constraint on), robust and
 // paper formulations, Hp in {5, 15, 25}, Hu = min(10, Hp), and the unconstrained LLT solve of the
 // same size in the same run. Prints median and p99 [us]; --json writes
-// {"step_us": {"5": {"median":..,"p99":..}, ...}, "paper_step_us": {...}, "llt_us": {...}}.
+// {"step_us": {"5": {"median":..,"p99":..}, ...}, "paper_step_us": {...}, "llt_us": {...}}, and
+// "paper_feasible_step_us": the paper formulation on the same crossing without the workspace box
+// and with E = 4.5 (its QPs stay feasible there; the main workload's paper steps are relaxed).
 #include "args.hpp"
 #include "commands.hpp"
 
@@ -40,8 +42,16 @@ Stats stats(std::vector<double> us) {
   return s;
 }
 
-Stats time_steps(Formulation form, int hp, int reps) {
-  const workload::Workload w = workload::record(workload::benchmark_settings(form, hp));
+Stats time_steps(Formulation form, int hp, int reps, bool feasible_variant = false) {
+  ControllerSettings settings = workload::benchmark_settings(form, hp);
+  if (feasible_variant) {
+    // Second paper-formulation line (issue 4 allows it, clearly labelled): the same crossing
+    // without the workspace box and with E = 4.5, where the literal paper's QPs stay feasible
+    // (as in the test FastPathEqualsThePlainPathOnTheSameQPs), so its steps are typical ones.
+    settings.workspace.enabled = false;
+    settings.connectivity.max_distance = 4.5;
+  }
+  const workload::Workload w = workload::record(settings);
   std::vector<double> us;
   us.reserve(static_cast<size_t>(reps) * w.steps.size());
   for (int r = 0; r < reps; ++r) {
@@ -100,15 +110,17 @@ int cmd_bench_step(const Args& args) {
     if (!json_file) throw std::invalid_argument("option --json: cannot write '" + *json_out + "'");
   }
   nlohmann::json j;
-  std::printf("%-22s %6s %10s %10s %10s\n", "benchmark", "Hp", "median_us", "p99_us", "max_us");
+  std::printf("%-28s %6s %10s %10s %10s\n", "benchmark", "Hp", "median_us", "p99_us", "max_us");
   for (int hp : {5, 15, 25}) {
     const std::string key = std::to_string(hp);
     const Stats robust = time_steps(Formulation::kRobust, hp, static_cast<int>(reps));
     const Stats paper = time_steps(Formulation::kPaper, hp, static_cast<int>(reps));
+    const Stats paper_feasible = time_steps(Formulation::kPaper, hp, static_cast<int>(reps), true);
     const Stats llt = time_llt(hp, static_cast<int>(reps));
     for (auto [name, s, field] : {std::tuple{"step (robust)", robust, "step_us"}, std::tuple{"step (paper)", paper, "paper_step_us"},
+                                  std::tuple{"step (paper, E 4.5, no box)", paper_feasible, "paper_feasible_step_us"},
                                   std::tuple{"unconstrained LLT", llt, "llt_us"}}) {
-      std::printf("%-22s %6d %10.2f %10.2f %10.2f\n", name, hp, s.median, s.p99, s.max);
+      std::printf("%-28s %6d %10.2f %10.2f %10.2f\n", name, hp, s.median, s.p99, s.max);
       j[field][key] = {{"median", s.median}, {"p99", s.p99}, {"max", s.max}};
     }
   }
