@@ -161,6 +161,13 @@ double process_cpu_s() {
   return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
 }
 
+double load_average() {
+  std::ifstream f("/proc/loadavg");
+  double load = 0.0;
+  f >> load;
+  return load;
+}
+
 double rss_mb() {
   std::ifstream f("/proc/self/status");
   std::string line;
@@ -211,6 +218,7 @@ SwarmBenchResult bench_swarm(const SwarmSpec& spec, int steps, int warmup, int t
   r.cpu_us_per_agent = cpu[rank(cpu.size(), 0.5)];
   r.solve_us_median = solve[rank(solve.size(), 0.5)];
   r.rss_mb = rss_mb();
+  r.load_average = load_average();
   return r;
 }
 
@@ -229,7 +237,8 @@ std::string swarm_bench_json(const std::vector<SwarmBenchResult>& results) {
                           {"steps", r.steps},
                           {"threads", r.threads},
                           {"relaxed", r.relaxed},
-                          {"fallback", r.fallback}});
+                          {"fallback", r.fallback},
+                          {"load_average", r.load_average}});
   return j.dump(2) + "\n";
 }
 

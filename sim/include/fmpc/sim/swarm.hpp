@@ -37,6 +37,7 @@ struct SwarmBenchResult {
   double cpu_us_per_agent = 0.0;
   double solve_us_median = 0.0;  //!< controller build + solve time per quadcopter-step [us]
   double rss_mb = 0.0;           //!< resident memory after the run [MiB]
+  double load_average = 0.0;     //!< 1-minute load average after the run (/proc/loadavg): judge wall times by it
   int relaxed = 0, fallback = 0; //!< quadcopter-steps with those statuses
 };
 
