@@ -47,6 +47,10 @@ constexpr double kCertifyMargin = 1e-6;
 constexpr double kZeroSlack = 1e-12;  //!< a slack at most this is 0 (its lower bound, to rounding)
 constexpr int kWarmHistory = 2;  //!< active sets remembered from the last steps (warm start)
 constexpr int kWarmShift = 0;    //!< remembered rows move this many horizon steps per step of age
+//! Plain QPs: an active set of at least this many members is remembered and tried first at the
+//! next step (a standing deadlock of hard rows: a cold dual solve re-adds ~30 rows every step).
+//! Smaller sets are not: for them a failed check costs more than the cold solve.
+constexpr int kPlainGuessMin = 8;
 
 //! One member of a remembered active set, in terms that survive from one step to the next.
 struct MemoryEntry {
@@ -306,6 +310,7 @@ struct Controller::Impl {
   bool certify_by_multipliers() const;
   bool slacks_zero() const;
   bool recently_relaxed() const;
+  bool plain_guess_available() const;  //!< a large plain active set from a recent step
   bool solve_fast(int& iterations, StepStatus& status);
   Eigen::VectorXd U_keep, xq_keep;
   mutable Eigen::VectorXd grad_keep;
@@ -1099,9 +1104,10 @@ bool Controller::Impl::solve_screened(bool relaxed, bool screen, int& iterations
       return false;
     }
     if (done) {
-      // Relaxed QPs only: for the plain QPs (few active rows, robust formulation) a remembered
-      // set that fails its check costs more than the cold solve (measured: p99 +30 %).
-      if (relaxed) remember_active(relaxed);
+      // Relaxed QPs, and plain QPs with large active sets: for the plain QPs with few active rows
+      // (robust formulation) a remembered set that fails its check costs more than the cold solve
+      // (measured: p99 +30 %).
+      if (relaxed || static_cast<int>(solver.active_set().size()) >= kPlainGuessMin) remember_active(relaxed);
       return true;
     }
     if (!screen) return false;
@@ -1138,6 +1144,12 @@ bool Controller::Impl::slacks_zero() const {
   for (int g = 0; g < n_slots; ++g)
     if (xq(n + g) > kZeroSlack) return false;
   return true;
+}
+
+bool Controller::Impl::plain_guess_available() const {
+  for (const auto& mem : memory)
+    if (mem.valid && !mem.relaxed && mem.age <= kWarmHistory) return true;
+  return false;
 }
 
 bool Controller::Impl::recently_relaxed() const {
@@ -1184,6 +1196,7 @@ bool Controller::Impl::solve_fast(int& iterations, StepStatus& status) {
     }
     if (certified) return false;
   }
+  guess_pending = plain_guess_available();
   if (solve_screened(false, true, iterations)) {
     status = StepStatus::kOptimal;
     return true;

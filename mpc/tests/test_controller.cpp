@@ -1,6 +1,7 @@
 // The controller against Appendix A's closed forms, its validation, and its step contract.
 #include "harness.hpp"
 
+#include <cstdio>
 #include <fmpc/mpc/controller.hpp>
 #include <fmpc/mpc/terms.hpp>
 #include <fmpc/mpc/workload.hpp>
@@ -343,6 +344,42 @@ TEST(Controller, FastPathEqualsThePlainPathOnTheSameQPs) {
       EXPECT_EQ(oa.relaxed, 0);
       EXPECT_EQ(ob.relaxed, 0);
     }
+  }
+}
+
+TEST(Controller, FastPathEqualsThePlainPathInAHardConstraintDeadlock) {
+  // Robust formulation, hard rows only, four quadcopters crossing the diagonals: they stall
+  // around the centre with many rows active step after step, and the fast path tries the
+  // previous step's (large) plain active set first (kPlainGuessMin). Same positions as the plain
+  // path, which hands every row to a cold solver, to 1e-9 at every step.
+  for (auto arch : {Architecture::kDistributed, Architecture::kDecentralized}) {
+    ControllerSettings s;
+    s.apply_formulation_defaults(Formulation::kRobust);
+    s.architecture = arch;
+    s.collision.constraints = ConstraintMode::kHard;
+    s.connectivity.constraints = ConstraintMode::kHard;
+    testing::Scenario fast = testing::diagonal_cross(s, 0.01, 7);
+    fast.steps = 150;
+    testing::Scenario plain = fast;
+    plain.settings.fast_path = false;
+    testing::Loop a(fast), b(plain);
+    struct Count : QpSink {
+      int large = 0;
+      void on_qp(const QpView& v) override { large += v.A.rows() >= 8; }
+    } count;
+    a.controller(0).set_qp_sink(&count);
+    testing::Outcome oa, ob;
+    double worst = 0;
+    for (int k = 0; k < fast.steps; ++k) {
+      a.step(k, oa);
+      b.step(k, ob);
+      for (size_t i = 0; i < a.positions().size(); ++i)
+        worst = std::max(worst, (a.positions()[i] - b.positions()[i]).norm());
+    }
+    std::printf("%s: %d steps of quadcopter 0 with >= 8 rows handed over, worst difference %.2e\n",
+                to_string(arch), count.large, worst);
+    EXPECT_LT(worst, 1e-9) << to_string(arch);
+    EXPECT_GT(count.large, 20) << "the run must exercise steps with many rows (seed 7)";
   }
 }
 
