@@ -56,13 +56,8 @@ Stats time_steps(Formulation form, int hp, int reps, bool feasible_variant = fal
   us.reserve(static_cast<size_t>(reps) * w.steps.size());
   for (int r = 0; r < reps; ++r) {
     Controller ctl(w.settings, w.formation);
-    for (const auto& rs : w.steps) {
-      StepInput in;
-      in.time = rs.time;
-      in.position = rs.position;
-      in.messages = rs.messages;
-      in.sensed = rs.sensed;
-      in.obstacles = w.obstacles;
+    for (size_t k = 0; k < w.steps.size(); ++k) {
+      const StepInput in = w.input(k);
       const auto t0 = Clock::now();
       const StepOutput& out = ctl.step(in);
       const auto t1 = Clock::now();

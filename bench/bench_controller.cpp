@@ -39,13 +39,7 @@ void run_workload(benchmark::State& state, fmpc::Formulation form) {
       k = 0;
       state.ResumeTiming();
     }
-    const auto& r = w.steps[k++];
-    fmpc::StepInput in;
-    in.time = r.time;
-    in.position = r.position;
-    in.messages = r.messages;
-    in.sensed = r.sensed;
-    in.obstacles = w.obstacles;
+    const fmpc::StepInput in = w.input(k++);
     const auto t0 = Clock::now();
     const fmpc::StepOutput& out = ctl->step(in);
     const auto t1 = Clock::now();

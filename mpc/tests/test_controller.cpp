@@ -305,6 +305,28 @@ TEST(Controller, GarbageInputGivesAFiniteFallbackNeverThrows) {
   for (const auto& p : out.plan) EXPECT_TRUE(p.allFinite());
 }
 
+//! Two identical closed loops, `fast` as given and a copy with fast_path = false (every row to
+//! a cold solver every step); `sink` watches quadcopter 0 of the fast loop. Returns the largest
+//! position difference over the run.
+struct FastPlainRun {
+  double worst = 0.0;
+  testing::Outcome fast, plain;
+};
+FastPlainRun run_fast_and_plain(const testing::Scenario& fast, QpSink& sink) {
+  testing::Scenario plain = fast;
+  plain.settings.fast_path = false;
+  testing::Loop a(fast), b(plain);
+  a.controller(0).set_qp_sink(&sink);
+  FastPlainRun r;
+  for (int k = 0; k < fast.steps; ++k) {
+    a.step(k, r.fast);
+    b.step(k, r.plain);
+    for (size_t i = 0; i < a.positions().size(); ++i)
+      r.worst = std::max(r.worst, (a.positions()[i] - b.positions()[i]).norm());
+  }
+  return r;
+}
+
 TEST(Controller, FastPathEqualsThePlainPathOnTheSameQPs) {
   // Two identical closed loops, one with the fast path (solver skipped when the unconstrained
   // optimum is feasible, screened rows) and one handing every row to the solver every step: the
@@ -323,26 +345,15 @@ TEST(Controller, FastPathEqualsThePlainPathOnTheSameQPs) {
       testing::Scenario fast = testing::diagonal_cross(s, 0.01, 5);
       fast.obstacles = {Obstacle::cylinder(Eigen::Vector2d(1.0, 1.6), 0.1)};
       fast.steps = 100;
-      testing::Scenario plain = fast;
-      plain.settings.fast_path = false;
-      testing::Loop a(fast), b(plain);
       struct Count : QpSink {
         int with_rows = 0;
         void on_qp(const QpView& v) override { with_rows += v.A.rows() > 0; }
       } count;
-      a.controller(0).set_qp_sink(&count);
-      testing::Outcome oa, ob;
-      double worst = 0;
-      for (int k = 0; k < fast.steps; ++k) {
-        a.step(k, oa);
-        b.step(k, ob);
-        for (size_t i = 0; i < a.positions().size(); ++i)
-          worst = std::max(worst, (a.positions()[i] - b.positions()[i]).norm());
-      }
-      EXPECT_LT(worst, 1e-9) << to_string(form) << " " << to_string(arch);
+      const FastPlainRun r = run_fast_and_plain(fast, count);
+      EXPECT_LT(r.worst, 1e-9) << to_string(form) << " " << to_string(arch);
       EXPECT_GT(count.with_rows, 5) << "the run must exercise constrained steps";
-      EXPECT_EQ(oa.relaxed, 0);
-      EXPECT_EQ(ob.relaxed, 0);
+      EXPECT_EQ(r.fast.relaxed, 0);
+      EXPECT_EQ(r.plain.relaxed, 0);
     }
   }
 }
@@ -360,22 +371,11 @@ TEST(Controller, FastPathEqualsThePlainPathInAHardConstraintDeadlock) {
     s.connectivity.constraints = ConstraintMode::kHard;
     testing::Scenario fast = testing::diagonal_cross(s, 0.01, 7);
     fast.steps = 150;
-    testing::Scenario plain = fast;
-    plain.settings.fast_path = false;
-    testing::Loop a(fast), b(plain);
     struct Count : QpSink {
       int large = 0;
       void on_qp(const QpView& v) override { large += v.A.rows() >= 8; }
     } count;
-    a.controller(0).set_qp_sink(&count);
-    testing::Outcome oa, ob;
-    double worst = 0;
-    for (int k = 0; k < fast.steps; ++k) {
-      a.step(k, oa);
-      b.step(k, ob);
-      for (size_t i = 0; i < a.positions().size(); ++i)
-        worst = std::max(worst, (a.positions()[i] - b.positions()[i]).norm());
-    }
+    const double worst = run_fast_and_plain(fast, count).worst;
     std::printf("%s: %d steps of quadcopter 0 with >= 8 rows handed over, worst difference %.2e\n",
                 to_string(arch), count.large, worst);
     EXPECT_LT(worst, 1e-9) << to_string(arch);
@@ -399,16 +399,11 @@ TEST(Controller, FastPathEqualsThePlainPathOnTheRelaxedBenchmarkSteps) {
       Controller fast(w.settings, w.formation), plain(plain_settings, w.formation);
       int relaxed = 0, solver_steps = 0;
       double worst = 0.0;
-      for (const auto& rs : w.steps) {
-        StepInput in;
-        in.time = rs.time;
-        in.position = rs.position;
-        in.messages = rs.messages;
-        in.sensed = rs.sensed;
-        in.obstacles = w.obstacles;
+      for (size_t step = 0; step < w.steps.size(); ++step) {
+        const StepInput in = w.input(step);
         const StepOutput& a = fast.step(in);
         const StepOutput& b = plain.step(in);
-        ASSERT_EQ(a.status, b.status) << to_string(form) << " Hp " << hp << " t " << rs.time;
+        ASSERT_EQ(a.status, b.status) << to_string(form) << " Hp " << hp << " t " << in.time;
         for (int k = 0; k < w.settings.control_horizon; ++k) worst = std::max(worst, (a.plan[k] - b.plan[k]).norm());
         relaxed += a.status == StepStatus::kRelaxed;
         solver_steps += a.iterations > 0;

@@ -22,6 +22,18 @@ struct Workload {
   FormationData formation;          //!< quadcopter 0
   std::vector<Obstacle> obstacles;
   std::vector<RecordedStep> steps;
+
+  //! The controller input of recorded step k (views into this workload: keep it alive).
+  StepInput input(size_t k) const {
+    const RecordedStep& r = steps[k];
+    StepInput in;
+    in.time = r.time;
+    in.position = r.position;
+    in.messages = r.messages;
+    in.sensed = r.sensed;
+    in.obstacles = obstacles;
+    return in;
+  }
 };
 
 //! Settings of the benchmark: formulation, Hp, Hu = min(10, Hp), all constraints on, workspace box.
