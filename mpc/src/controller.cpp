@@ -175,16 +175,26 @@ void validate_formation(const ControllerSettings& s, const FormationData& f) {
       fail_formation("predefined_reference[" + std::to_string(k) + "]", vec_str(f.predefined_reference[k]), "must be finite");
 }
 
-// Capacities of the QP handed to the solver, from the settings.
+// Capacities of the QP handed to the solver, from the settings: only the kinds of row the
+// settings can produce are given room (issue 4: a controller's buffers were sized for every kind,
+// about 0.65 MB, and at 1000 quadcopters fell out of the cache). Group numbers do not depend on
+// these capacities (slack sharing beyond kMaxSlacks follows the group number).
 struct Capacity {
   int others, step_rows, links, explicit_rows, conn_blocks, rate_rows, groups, n_max, m_max;
   explicit Capacity(const ControllerSettings& s) {
     const int hp = s.prediction_horizon;
+    auto hard = [](ConstraintMode m) { return m == ConstraintMode::kHard || m == ConstraintMode::kBoth; };
+    const bool col_hard = hard(s.collision.constraints), con_hard = hard(s.connectivity.constraints);
+    const bool col_averaged = s.collision.form == DistanceForm::kAveraged;
+    const bool con_averaged = s.connectivity.form == DistanceForm::kAveraged;
     others = s.max_neighbours + s.max_sensed;
-    step_rows = hp * (others + s.max_obstacles) + 6 * hp;
     links = s.max_neighbours;
-    explicit_rows = others + s.max_obstacles + links;
-    conn_blocks = hp * links;
+    // Step rows: buffered Voronoi cells and obstacle tangent planes (per-step collision form),
+    // the workspace box; explicit rows: Eq. 25 (averaged collision form), Eq. 29 (averaged
+    // connectivity form); connectivity polytopes (per-step connectivity form).
+    step_rows = (col_hard && !col_averaged ? hp * (others + s.max_obstacles) : 0) + (s.workspace.enabled ? 6 * hp : 0);
+    explicit_rows = (col_hard && col_averaged ? others + s.max_obstacles : 0) + (con_hard && con_averaged ? links : 0);
+    conn_blocks = con_hard && !con_averaged ? hp * links : 0;
     rate_rows = s.rate_limited() ? 6 * s.control_horizon : 0;
     groups = others + s.max_obstacles + links + 2;  // ..., the rate rows, the workspace (last)
     n_max = 3 * s.control_horizon + kMaxSlacks;
@@ -237,7 +247,9 @@ struct Controller::Impl {
   int rate_group = 0;
   Eigen::Vector3d u_prev = Eigen::Vector3d::Zero();  //!< u(k-1): first input of the committed plan
   // Rows handed to the solver.
-  Eigen::MatrixXd Aq;
+  //! (max_m x n_max) rows handed to the solver, row-major: a row is written contiguously
+  //! (select), and only the rows in use are ever touched (not zeroed at setup).
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Aq;
   Eigen::VectorXd bq;
   std::vector<int> sel_kind, sel_index, sel_group;  //!< kind 0 step row, 1 explicit, 2 conn (block*kNormals+k), 3 rate
   int m_sel = 0, max_m = 0;
@@ -247,8 +259,16 @@ struct Controller::Impl {
   qp::Solver solver;
   // Solver fast path (issue 4): our Cholesky factor handed to the solver once per step and QP.
   Eigen::MatrixXd Lq;  //!< (n_max x n_max) factor of H (plain) or of blockdiag(H, slack penalties)
-  std::vector<double> a_compact;  //!< (max_m * n_max) the selected rows, leading dimension m_sel
+  //! (max_m * n_max) the selected rows, column-major with leading dimension m_sel (what the solver
+  //! reads); only its used part is ever touched (not zeroed at setup).
+  std::unique_ptr<double[]> a_compact;
   int prepared_nq = 0;  //!< size of the QP whose factor the solver holds this step, 0 none
+  //! The m_sel selected rows, first cols columns, copied into a_compact (no allocation).
+  Eigen::Map<Eigen::MatrixXd> compact_rows(int cols) {
+    Eigen::Map<Eigen::MatrixXd> A(a_compact.get(), m_sel, cols);
+    A = Aq.topLeftCorner(m_sel, cols);
+    return A;
+  }
   std::vector<int> group_of_slot;
   // Warm start from earlier steps' active sets.
   std::array<ActiveMemory, kWarmHistory> memory;
@@ -308,6 +328,10 @@ struct Controller::Impl {
   // Issue 4 fast path for conflicting constraints.
   bool certify_infeasible() const;
   bool certify_by_multipliers() const;
+  bool certify_by_cells();
+  std::vector<int> rows_by_t, rows_t_start;  //!< step rows bucketed by predicted step (certify_by_cells)
+  std::vector<Eigen::Vector2d> cell_a;       //!< edge normals of one step's cell (certify_by_cells)
+  std::vector<double> cell_b;
   bool slacks_zero() const;
   bool recently_relaxed() const;
   bool plain_guess_available() const;  //!< a large plain active set from a recent step
@@ -348,6 +372,11 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   }
   H = Eigen::MatrixXd::Zero(n, n);
   rows.resize(cap.step_rows);
+  rows_by_t.assign(cap.step_rows, 0);
+  rows_t_start.assign(hp + 1, 0);
+  // One row per other quadcopter and obstacle at a step, 4 workspace rows in x-y, 4 box edges.
+  cell_a.assign(cap.others + s.max_obstacles + 8, Eigen::Vector2d::Zero());
+  cell_b.assign(cap.others + s.max_obstacles + 8, 0.0);
   conn.resize(cap.conn_blocks);
   Aexp = Eigen::MatrixXd::Zero(cap.explicit_rows, n);
   bexp = Eigen::VectorXd::Zero(cap.explicit_rows);
@@ -361,7 +390,7 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   slot_of_group.assign(n_groups, -1);
   max_m = cap.m_max;
   const int n_max = cap.n_max;
-  Aq = Eigen::MatrixXd::Zero(max_m, n_max);
+  Aq.resize(max_m, n_max);  // every row is zeroed when it is written (write_row)
   bq = Eigen::VectorXd::Zero(max_m);
   sel_kind.assign(max_m, 0);
   sel_index.assign(max_m, 0);
@@ -373,7 +402,7 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   plan_out.assign(hu, Eigen::Vector3d::Zero());
   predicted_out.assign(hp, Eigen::Vector3d::Zero());
   Lq = Eigen::MatrixXd::Zero(n_max, n_max);
-  a_compact.assign(static_cast<size_t>(max_m) * n_max, 0.0);
+  a_compact.reset(new double[std::max<size_t>(1, static_cast<size_t>(max_m) * n_max)]);
   U_keep = grad_keep = Eigen::VectorXd::Zero(n);
   xq_keep = Eigen::VectorXd::Zero(n_max);
   X_keep = Eigen::Matrix3Xd::Zero(3, hp);
@@ -1074,19 +1103,17 @@ bool Controller::Impl::solve_screened(bool relaxed, bool screen, int& iterations
     if (s.fast_path) {
       // Our Cholesky factor, handed over once per step (issue 4).
       if (prepared_nq != nq && !prepare_solver(nq)) return false;
-      // The selected rows copied with leading dimension m_sel: the solver reads rows of A, which
-      // are contiguous in cache then (in Aq they are max_m apart).
-      Eigen::Map<Eigen::MatrixXd> A(a_compact.data(), m_sel, nq);
-      A = Aq.topLeftCorner(m_sel, nq);
+      // The selected rows copied column-major with leading dimension m_sel (the solver's layout).
+      const auto A = compact_rows(nq);
       if (relaxed)
         st = solver.solve_prepared(fq.head(nq), lbq.head(nq), ubq.head(nq), A, bq.head(m_sel), warm);
       else
         st = solver.solve_prepared(f, lb, ub, A, bq.head(m_sel), warm);
     } else if (relaxed) {
-      st = solver.solve(Hq.topLeftCorner(nq, nq), fq.head(nq), lbq.head(nq), ubq.head(nq),
-                        Aq.topLeftCorner(m_sel, nq), bq.head(m_sel), warm);
+      st = solver.solve(Hq.topLeftCorner(nq, nq), fq.head(nq), lbq.head(nq), ubq.head(nq), compact_rows(nq),
+                        bq.head(m_sel), warm);
     } else {
-      st = solver.solve(H, f, lb, ub, Aq.topLeftCorner(m_sel, n), bq.head(m_sel), warm);
+      st = solver.solve(H, f, lb, ub, compact_rows(n), bq.head(m_sel), warm);
     }
     iterations += solver.iterations();
     if (st != qp::Status::kOptimal) return false;
@@ -1140,6 +1167,87 @@ bool Controller::Impl::certify_by_multipliers() const {
   return std::isfinite(lo) && lo - b_agg > kCertifyMargin * (1.0 + std::abs(b_agg) + (hi - lo));
 }
 
+// Issue 4, standing deadlocks of hard rows: proves the plain QP infeasible when the step rows of
+// one predicted step t have no common point among the positions reachable at t + 1,
+// x0 + T (t + 1) [vmin, vmax] (each input lies in the box, sum_s Lhat(t, s) = t + 1 and
+// Lhat >= 0, so that box is exactly the reachable set). In a deadlock of buffered Voronoi cells
+// the cell of a quadcopter pressed by three others is empty: no single row, and no multiplier
+// aggregate of the relaxed QP, shows it, and the plain QP used to be solved to its failure
+// (~150 us) at every such step. Rows in the collision plane (a_z = 0) and axis-aligned rows
+// (workspace) only; any other row at t leaves that t unchecked. The test is done on the rows
+// loosened by kCertifyMargin (relative, as in certify_infeasible): the loosened region is a
+// bounded convex polygon (box edges included), empty iff none of the intersections of two of
+// its edge lines satisfies every loosened row. Empty means that no point satisfies all rows to
+// within that margin, far beyond the solver's tolerance, so the plain QP fails on the reference
+// path too and its relaxed QP (the one already solved) is the result.
+bool Controller::Impl::certify_by_cells() {
+  const Eigen::Vector3d& vmin = s.velocity_min;
+  const Eigen::Vector3d& vmax = s.velocity_max;
+  if (!vmin.allFinite() || !vmax.allFinite()) return false;
+  // Step rows bucketed by t (counting sort; capacities sized at setup).
+  std::fill(rows_t_start.begin(), rows_t_start.end(), 0);
+  for (int i = 0; i < n_rows; ++i) ++rows_t_start[rows[i].t + 1];
+  for (int t = 0; t < hp; ++t) rows_t_start[t + 1] += rows_t_start[t];
+  for (int i = 0; i < n_rows; ++i) rows_by_t[rows_t_start[rows[i].t]++] = i;
+  for (int t = hp; t > 0; --t) rows_t_start[t] = rows_t_start[t - 1];
+  rows_t_start[0] = 0;
+  for (int t = 0; t < hp; ++t) {
+    const int first = rows_t_start[t], last = rows_t_start[t + 1];
+    if (last - first < 2) continue;  // one row alone: certify_infeasible's case
+    const double reach = T * (t + 1);
+    double zlo = x0_cache.z() + reach * vmin.z(), zhi = x0_cache.z() + reach * vmax.z();
+    Eigen::Vector2d lo(x0_cache.x() + reach * vmin.x(), x0_cache.y() + reach * vmin.y());
+    Eigen::Vector2d hi(x0_cache.x() + reach * vmax.x(), x0_cache.y() + reach * vmax.y());
+    int k = 0;
+    bool usable = true;
+    for (int r = first; r < last && usable; ++r) {
+      const StepRow& row = rows[rows_by_t[r]];
+      const double at_x0 = row.a.dot(x0_cache);
+      double range = 0.0;
+      for (int d = 0; d < 3; ++d) range += std::abs(row.a(d)) * (vmax(d) - vmin(d));
+      const double b = row.b + kCertifyMargin * (1.0 + std::abs(row.b) + std::abs(at_x0) + reach * range);
+      if (row.a.z() != 0.0) {
+        if (row.a.x() != 0.0 || row.a.y() != 0.0) usable = false;  // a 3-D row: not handled
+        else if (row.a.z() > 0.0) zhi = std::min(zhi, b / row.a.z());
+        else zlo = std::max(zlo, b / row.a.z());
+        continue;
+      }
+      if (k + 4 >= static_cast<int>(cell_a.size())) usable = false;  // room for the box edges
+      else {
+        cell_a[k] = row.a.head<2>();
+        cell_b[k++] = b;
+      }
+    }
+    if (!usable) continue;
+    if (zlo > zhi) return true;  // only axis-aligned z rows: certify_infeasible's case, kept for completeness
+    // Box edges (the bounds are met by the solver to its tolerance: loosened too).
+    const double box_tol = kCertifyMargin * (1.0 + x0_cache.head<2>().cwiseAbs().maxCoeff() + reach * (vmax - vmin).head<2>().maxCoeff());
+    cell_a[k] = Eigen::Vector2d(1.0, 0.0), cell_b[k++] = hi.x() + box_tol;
+    cell_a[k] = Eigen::Vector2d(-1.0, 0.0), cell_b[k++] = -lo.x() + box_tol;
+    cell_a[k] = Eigen::Vector2d(0.0, 1.0), cell_b[k++] = hi.y() + box_tol;
+    cell_a[k] = Eigen::Vector2d(0.0, -1.0), cell_b[k++] = -lo.y() + box_tol;
+    bool nonempty = false, unsure = false;
+    for (int i = 0; i < k && !nonempty && !unsure; ++i)
+      for (int j = i + 1; j < k && !nonempty; ++j) {
+        const double det = cell_a[i].x() * cell_a[j].y() - cell_a[i].y() * cell_a[j].x();
+        const double scale = cell_a[i].norm() * cell_a[j].norm();
+        if (det == 0.0) continue;  // parallel: no common vertex
+        if (std::abs(det) < 1e-6 * scale) {
+          unsure = true;  // nearly parallel: the vertex is ill-conditioned, no certificate at t
+          break;
+        }
+        const Eigen::Vector2d v((cell_b[i] * cell_a[j].y() - cell_b[j] * cell_a[i].y()) / det,
+                                (cell_a[i].x() * cell_b[j] - cell_a[j].x() * cell_b[i]) / det);
+        bool inside = true;
+        for (int c = 0; c < k && inside; ++c)
+          inside = cell_a[c].dot(v) <= cell_b[c] + 1e-12 * (1.0 + std::abs(cell_b[c]) + cell_a[c].norm() * v.norm());
+        nonempty = inside;
+      }
+    if (!nonempty && !unsure) return true;
+  }
+  return false;
+}
+
 bool Controller::Impl::slacks_zero() const {
   for (int g = 0; g < n_slots; ++g)
     if (xq(n + g) > kZeroSlack) return false;
@@ -1182,6 +1290,7 @@ bool Controller::Impl::solve_fast(int& iterations, StepStatus& status) {
       }
       status = StepStatus::kRelaxed;
       if (certified || certify_by_multipliers()) return true;
+      if (certify_by_cells()) return true;
       U_keep = U;
       xq_keep = xq;
       X_keep = X;
@@ -1214,7 +1323,7 @@ void Controller::Impl::emit(double time, bool relaxed, const char* status) {
            relaxed ? Eigen::Ref<const Eigen::VectorXd>(fq.head(nq)) : Eigen::Ref<const Eigen::VectorXd>(f),
            relaxed ? Eigen::Ref<const Eigen::VectorXd>(lbq.head(nq)) : Eigen::Ref<const Eigen::VectorXd>(lb),
            relaxed ? Eigen::Ref<const Eigen::VectorXd>(ubq.head(nq)) : Eigen::Ref<const Eigen::VectorXd>(ub),
-           Aq.topLeftCorner(m_sel, nq),
+           compact_rows(nq),
            bq.head(m_sel),
            relaxed ? Eigen::Ref<const Eigen::VectorXd>(xq.head(nq)) : Eigen::Ref<const Eigen::VectorXd>(U),
            status};

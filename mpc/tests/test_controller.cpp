@@ -383,6 +383,42 @@ TEST(Controller, FastPathEqualsThePlainPathInAHardConstraintDeadlock) {
   }
 }
 
+TEST(Controller, FastPathEqualsThePlainPathInADeadlockOfEmptyCells) {
+  // Table 1's eight quadcopters swapping antipodes on a circle, robust, decentralized, hard rows
+  // only: they jam around the centre, where some buffered Voronoi cells are empty (three others
+  // closer than D + margin), so the plain QP has no solution step after step while no single
+  // row, and no multiplier aggregate of the relaxed QP, proves it. The fast path then proves it
+  // by the cell of one predicted step (certify_by_cells) instead of running the plain QP to its
+  // failure. Same positions as the plain path (every row, plain QP first, then the relaxed QP)
+  // to 1e-9 at every step, with many relaxed steps.
+  ControllerSettings s;
+  s.apply_formulation_defaults(Formulation::kRobust);
+  s.architecture = Architecture::kDecentralized;
+  s.collision.constraints = ConstraintMode::kHard;
+  s.connectivity.constraints = ConstraintMode::kNone;
+  s.velocity_min = Eigen::Vector3d::Constant(-3.0);
+  s.velocity_max = Eigen::Vector3d::Constant(3.0);
+  testing::Scenario fast;
+  fast.settings = s;
+  const double kPi = 3.141592653589793;
+  for (int i = 0; i < 8; ++i) {
+    const double a = kPi / 4 * i;
+    fast.starts.emplace_back(1.0 + std::sqrt(2.0) * std::cos(a), 1.0 + std::sqrt(2.0) * std::sin(a), 1.0);
+  }
+  for (int i = 0; i < 8; ++i) fast.goals.push_back(fast.starts[(i + 4) % 8]);
+  fast.noise = 0.01;
+  fast.seed = 3;
+  fast.steps = 120;
+  struct None : QpSink {
+    void on_qp(const QpView&) override {}
+  } none;
+  const FastPlainRun r = run_fast_and_plain(fast, none);
+  std::printf("relaxed steps: fast %d, plain %d; worst difference %.2e\n", r.fast.relaxed, r.plain.relaxed, r.worst);
+  EXPECT_LT(r.worst, 1e-9);
+  EXPECT_EQ(r.fast.relaxed, r.plain.relaxed);
+  EXPECT_GT(r.fast.relaxed, 50) << "the run must exercise relaxed steps in the jam (seed 3)";
+}
+
 TEST(Controller, FastPathEqualsThePlainPathOnTheRelaxedBenchmarkSteps) {
   // The recorded benchmark workload (fmpc bench step): in the paper formulation most steps are
   // relaxed (an Eq. 25 row and the workspace box conflict). The same inputs go through a

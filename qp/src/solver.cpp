@@ -157,10 +157,17 @@ struct Solver::Impl {
       }
     }
     if (nr > nf) return false;
-    // H x_B = L (L' x_B).
-    tmp.head(n).noalias() = L.topLeftCorner(n, n).triangularView<Eigen::Lower>().transpose() * x.head(n);
-    z.head(n).noalias() = L.topLeftCorner(n, n).triangularView<Eigen::Lower>() * tmp.head(n);
-    if (nf > 0) {
+    // No fixed variable (the common case of a deadlock of rows): x_B is empty, H_FF = H and its
+    // factor is the prepared L itself; no product, no second factorisation.
+    const bool all_free = nf == n;
+    if (all_free) {
+      gv.head(n) = *f_;
+    } else {
+      // H x_B = L (L' x_B).
+      tmp.head(n).noalias() = L.topLeftCorner(n, n).triangularView<Eigen::Lower>().transpose() * x.head(n);
+      z.head(n).noalias() = L.topLeftCorner(n, n).triangularView<Eigen::Lower>() * tmp.head(n);
+    }
+    if (nf > 0 && !all_free) {
       // Rows F of L as columns (contiguous dots), H_FF = L_F L_F' (lower triangle).
       for (int a = 0; a < nf; ++a) {
         const int fa = freev[static_cast<size_t>(a)];
@@ -178,7 +185,8 @@ struct Solver::Impl {
       Eigen::LLT<Eigen::Ref<MatrixXd>> llt_f(Kb);
       if (llt_f.info() != Eigen::Success) return false;
     }
-    const auto Lf = Kf.topLeftCorner(nf, nf).triangularView<Eigen::Lower>();
+    const MatrixXd& Kuse = all_free ? L : Kf;
+    const auto Lf = Kuse.topLeftCorner(nf, nf).triangularView<Eigen::Lower>();
     // u1 = L_FF^-1 g_F (kept in gv).
     Lf.solveInPlace(gv.head(nf));
     if (nr > 0) {
