@@ -7,6 +7,7 @@
 #include <fmpc/mpc/controller.hpp>
 #include <fmpc/net/convert.hpp>
 #include <fmpc/net/dds.hpp>
+#include <fmpc/net/inbox.hpp>
 #include <fmpc/net/runtime.hpp>
 #include <fmpc/net/stats.hpp>
 #include <fmpc/net/topics.hpp>
@@ -30,17 +31,13 @@ namespace fmpc::net {
 namespace {
 
 constexpr double kEps = 1e-9;
-constexpr int kQueue = 64;  //!< accepted messages waiting for their (delayed) release
 
-//! One neighbour j of this agent: its state topic, the delay queue, the latest released message.
+//! One neighbour j of this agent: its state topic, its accepted messages in stamp order (waiting
+//! for their release: lockstep rule, injected delay) and the last one released.
 struct Neighbour {
   int id = -1;
   Reader<AgentStateMsg> reader;
-  std::array<AgentMessage, kQueue> queue{};
-  std::array<double, kQueue> release{};  //!< [s] simulated time from which queue[q] is usable
-  int head = 0, count = 0;
-  AgentMessage latest;
-  bool have = false;                     //!< latest is valid
+  NeighbourInbox inbox;
   bool lost = false;                     //!< currently treated as a static obstacle
   double lost_since = 0.0;
   std::int64_t stale_steps = 0, lost_steps = 0;
@@ -228,7 +225,13 @@ class Agent {
         // Latency of live samples only (not the history a late joiner receives).
         if (info.source_timestamp >= created_) latency_.record(static_cast<double>(dds_time() - info.source_timestamp) * 1e-3);
         from_dds(d, scratch_);
-        if (validator_->check(scratch_, s.id, now) != Verdict::kAccepted) return;
+        // Lockstep: stale means not newer than the last state handed to the controller (or a
+        // duplicate of one waiting), so that a state arriving after a newer one (a late reader's
+        // history) still takes its turn; realtime: not newer than the last accepted.
+        const Verdict v = opt_.mode == TimingMode::kLockstep
+                              ? validator_->check(scratch_, s.id, now, s.inbox.stale_floor(scratch_.stamp))
+                              : validator_->check(scratch_, s.id, now);
+        if (v != Verdict::kAccepted) return;
         if (opt_.drop > 0.0 && uniform_(rng_) < opt_.drop) {
           ++dropped_injected_;
           return;
@@ -236,15 +239,7 @@ class Agent {
         const double release = opt_.mode == TimingMode::kLockstep ? scratch_.stamp + dt_ + opt_.delay
                                : epoch_ns_ != 0                   ? now_sim() + opt_.delay
                                                                   : -std::numeric_limits<double>::infinity();
-        if (s.count == kQueue) {  // full: the oldest goes
-          s.head = (s.head + 1) % kQueue;
-          --s.count;
-          ++queue_overflow_;
-        }
-        const int slot = (s.head + s.count) % kQueue;
-        s.queue[slot] = scratch_;
-        s.release[slot] = release;
-        ++s.count;
+        if (s.inbox.insert(scratch_, release)) ++queue_overflow_;  // full: the oldest went
       });
     }
   }
@@ -255,17 +250,9 @@ class Agent {
     return (have_pose_[id_] ? pose_[id_].stamp : 0.0) + dt_;
   }
 
-  //! Moves the messages released by time t into `latest`.
+  //! Hands the messages released by time t over (in stamp order; the newest becomes `latest`).
   void release(double t) {
-    for (auto& sp : neighbours_) {
-      Neighbour& s = *sp;
-      while (s.count > 0 && s.release[s.head] <= t + kEps) {
-        s.latest = s.queue[s.head];
-        s.have = true;
-        s.head = (s.head + 1) % kQueue;
-        --s.count;
-      }
-    }
+    for (auto& sp : neighbours_) sp->inbox.release(t);
   }
 
   //! Position of neighbour message m at time t: along its plan (Eq. 6), plan[s] over
@@ -293,15 +280,17 @@ class Agent {
 
   //! Lockstep: can step k be computed (every live neighbour's state of step k-1 in)? At this
   //! process's first step only the uncontrolled (hovering) neighbours have one: the world
-  //! publishes their states from the start, the others have not stepped yet.
+  //! publishes their states from the start (the first stamped -T), the others have not stepped
+  //! yet. "In" means that state itself (stamped (k-1) T), not any newer one: a newer one may
+  //! arrive first (a late reader's history), and it is released only at step k+1.
   bool neighbours_in(long k) const {
-    const double need = (static_cast<double>(k) - 1) * dt_ - kEps;
+    const double need = (static_cast<double>(k) - 1) * dt_;
     const double active = (static_cast<double>(k) - 2) * dt_ - kEps;
     for (const auto& s : neighbours_) {
       if (s->matched == 0) continue;  // gone (its lease expired) or never there
-      const double last = validator_->last_stamp(s->id);
+      const double last = validator_->last_stamp(s->id);  // the newest accepted
       const bool awaited = k <= first_step_ ? !sc_.agents[s->id].controlled : k == first_step_ + 1 || last >= active;
-      if (awaited && last < need) return false;
+      if (awaited && !s->inbox.arrived(need)) return false;
     }
     return true;
   }
@@ -436,7 +425,7 @@ class Agent {
     for (auto& sp : neighbours_) {
       Neighbour& s = *sp;
       const bool pose_ok = have_pose_[s.id] && pose_[s.id].stamp <= t + kEps && pose_[s.id].stamp >= t - opt_.lost_after;
-      const double heard = s.have ? s.latest.stamp : start_time_;
+      const double heard = s.inbox.have() ? s.inbox.latest().stamp : start_time_;
       const double age = t - heard;
       const bool lost = age > opt_.lost_after + kEps;
       if (lost != s.lost) {
@@ -451,21 +440,21 @@ class Agent {
         // consensus / connectivity term (it is not passed as a neighbour message).
         ++s.lost_steps;
         const Eigen::Vector3d at =
-            pose_ok ? from_dds(pose_[s.id].position) : (s.have ? extrapolate(s.latest, heard) : sc_.agents[s.id].position);
+            pose_ok ? from_dds(pose_[s.id].position) : (s.inbox.have() ? extrapolate(s.inbox.latest(), heard) : sc_.agents[s.id].position);
         obstacles_.push_back(planar ? Obstacle::cylinder(at.head<2>(), opt_.lost_inflation)
                                     : Obstacle::sphere(at, opt_.lost_inflation));
         continue;
       }
       if (age > opt_.stale_after + kEps) ++s.stale_steps;  // predicted from its last plan
       AgentMessage& m = inbox_.emplace_back();
-      if (s.have) {
-        m = s.latest;
+      if (s.inbox.have()) {
+        m = s.inbox.latest();
         if (m.plan_length == 0) ++s.planless_steps;
         if (mocap && pose_ok && pose_[s.id].stamp >= m.stamp - kEps) {
           m.position = from_dds(pose_[s.id].position);
           m.stamp = pose_[s.id].stamp;
         } else {
-          m.position = extrapolate(s.latest, t);
+          m.position = extrapolate(s.inbox.latest(), t);
           m.stamp = t;
         }
       } else if (pose_ok) {  // not heard yet (the first step): its position, no plan

@@ -31,6 +31,13 @@ void apply(const TopicQos& q, dds_qos_t* qos) {
   dds_qset_reliability(qos, q.reliable ? DDS_RELIABILITY_RELIABLE : DDS_RELIABILITY_BEST_EFFORT, DDS_SECS(1));
   dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, q.depth);
   dds_qset_durability(qos, q.transient_local ? DDS_DURABILITY_TRANSIENT_LOCAL : DDS_DURABILITY_VOLATILE);
+  // What a transient-local writer keeps for readers that join later is its *durability service*
+  // history in Cyclone (default KEEP_LAST 1), not its history: without this, a reader the writer
+  // discovers late gets only the newest sample (DdsHistory test; the lockstep start-up race of
+  // docs/dds.md). Readers ignore it.
+  if (q.transient_local)
+    dds_qset_durability_service(qos, 0, DDS_HISTORY_KEEP_LAST, q.depth, DDS_LENGTH_UNLIMITED, DDS_LENGTH_UNLIMITED,
+                                DDS_LENGTH_UNLIMITED);
 }
 
 bool wait_matched(dds_entity_t e, bool writer, int n, double timeout_s) {

@@ -1,5 +1,6 @@
 #include <fmpc/net/validate.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -48,6 +49,11 @@ double MessageValidator::last_stamp(int id) const {
 }
 
 Verdict MessageValidator::check(const AgentMessage& m, int topic_id, double now) {
+  const bool known = m.id >= 0 && m.id < static_cast<int>(last_.size());
+  return check(m, topic_id, now, known ? last_[m.id] : -std::numeric_limits<double>::infinity());
+}
+
+Verdict MessageValidator::check(const AgentMessage& m, int topic_id, double now, double floor) {
   const Verdict v = [&] {
     const int n = static_cast<int>(neighbour_.size());
     if (m.id < 0 || m.id >= n) return Verdict::kUnknownSender;
@@ -58,11 +64,11 @@ Verdict MessageValidator::check(const AgentMessage& m, int topic_id, double now)
     for (int s = 0; s < m.plan_length; ++s)
       if (!m.plan[s].allFinite()) return Verdict::kNonFinite;
     if (m.stamp > now + tolerance_ || m.plan_stamp > now + tolerance_) return Verdict::kFuture;
-    if (!(m.stamp > last_[m.id])) return Verdict::kStale;
+    if (!(m.stamp > floor)) return Verdict::kStale;
     return Verdict::kAccepted;
   }();
   ++counters_.by_verdict[static_cast<int>(v)];
-  if (v == Verdict::kAccepted) last_[m.id] = m.stamp;
+  if (v == Verdict::kAccepted) last_[m.id] = std::max(last_[m.id], m.stamp);
   return v;
 }
 

@@ -147,5 +147,42 @@ TEST(DdsSmoke, SecondProcessValidatesAndEchoesBitExactly) {
   EXPECT_EQ(peer.exit_code(), 0);
 }
 
+TEST(DdsHistory, LateReaderReceivesTheWholeKeptHistoryNotOnlyTheLastSample) {
+  // Transient-local: a reader that joins after a writer has written gets that writer's kept
+  // samples (its `depth`), oldest first. Cyclone keeps, for late joiners, what the *durability
+  // service* history says (default: KEEP_LAST 1), not the writer's history: unless apply() sets
+  // it, a lockstep agent whose neighbour's writer discovered it late receives only that writer's
+  // newest state and never the one it waits for (the lockstep start-up race, docs/dds.md).
+  const DdsOptions o = test::unique_options("history");
+  Participant p(o);
+  Writer<AgentStateMsg> w(p, "rt/fmpc/test/history", kStateQos);
+  const int written = 5;
+  AgentStateMsg d{};
+  for (int k = 0; k < written; ++k) {
+    AgentMessage m;
+    m.id = 0;
+    m.stamp = m.plan_stamp = 0.1 * (k - 1);  // -T, 0, T, ...: an anchor's first states
+    to_dds(m, d);
+    ASSERT_TRUE(w.write(d));
+  }
+  // The reader joins afterwards: all of that is history for it.
+  Reader<AgentStateMsg> r(p, "rt/fmpc/test/history", kStateQos);
+  ASSERT_TRUE(r.wait_matched(1, 30.0));
+  ASSERT_TRUE(w.wait_matched(1, 30.0));
+  ASSERT_EQ(dds_wait_for_acks(w.get(), DDS_SECS(30)), DDS_RETCODE_OK);
+  WaitSet ws(p);
+  ws.attach(r.condition());
+  std::vector<double> got;
+  const double newest = 0.1 * (written - 2);
+  const dds_time_t deadline = dds_time() + DDS_SECS(30);
+  while ((got.empty() || got.back() < newest - 1e-12) && dds_time() < deadline) {
+    ws.wait_until(deadline);
+    r.take([&](const AgentStateMsg& s, const dds_sample_info_t&) { got.push_back(s.stamp); });
+  }
+  r.take([&](const AgentStateMsg& s, const dds_sample_info_t&) { got.push_back(s.stamp); });
+  ASSERT_EQ(static_cast<int>(got.size()), written) << "history delivered to a late reader: " << got.size() << " of " << written;
+  for (int k = 0; k < written; ++k) EXPECT_EQ(got[k], 0.1 * (k - 1)) << "in order, sample " << k;
+}
+
 }  // namespace
 }  // namespace fmpc::net

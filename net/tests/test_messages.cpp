@@ -1,6 +1,7 @@
 // Conversion AgentMessage <-> AgentState_ (round trip exact), the validator's verdicts, the
 // latency histogram against sorted samples.
 #include <fmpc/net/convert.hpp>
+#include <fmpc/net/inbox.hpp>
 #include <fmpc/net/stats.hpp>
 #include <fmpc/net/validate.hpp>
 
@@ -117,6 +118,88 @@ TEST_F(ValidatorTest, RejectedMessagesLeaveTheStateUnchanged) {
   EXPECT_EQ(v.check(msg(0, 100.0), 0, 1.0), Verdict::kFuture);  // must not raise the last stamp
   EXPECT_EQ(v.last_stamp(0), 1.0);
   EXPECT_EQ(v.check(msg(0, 1.1), 0, 1.1), Verdict::kAccepted);
+}
+
+// The lockstep start-up race (docs/dds.md): the reader of a neighbour's states receives that
+// neighbour's first state, as history, after its next one, live. Agent 1 receives from 2 (a
+// hovering anchor, T = 0.1: its first state stamped -T). The order of the agent's ingest path:
+// validate against the inbox's floor, insert, and at step k wait for the state stamped (k-1) T,
+// release(kT) what is usable (lockstep: from stamp + T), hand `latest` to the controller.
+TEST_F(ValidatorTest, LockstepHandsAStateArrivingAfterANewerOneToTheControllerInItsTurn) {
+  const double T = 0.1, now = 0.1;  // step 0: the world may be a step ahead
+  NeighbourInbox in;
+  auto offer = [&](double stamp) {
+    const AgentMessage m = msg(2, stamp);
+    const Verdict verdict = v.check(m, 2, now + T, in.stale_floor(m.stamp));
+    if (verdict == Verdict::kAccepted) in.insert(m, m.stamp + T);
+    return verdict;
+  };
+  EXPECT_EQ(offer(0.0), Verdict::kAccepted);  // the newer one, live
+  // Step 0 needs the state stamped -T: a newer one is not it (the old wait, "newest accepted
+  // >= (k-1) T", passed here and the controller then got nothing from the anchor at step 0).
+  EXPECT_FALSE(in.arrived(-T));
+  EXPECT_EQ(offer(-T), Verdict::kAccepted) << "the older one, history: not stale in lockstep";
+  EXPECT_TRUE(in.arrived(-T));
+  ASSERT_EQ(in.waiting(), 2);
+  EXPECT_EQ(in.waiting_stamp(0), -T);  // in stamp order, not arrival order
+  in.release(0.0);                    // step 0
+  ASSERT_TRUE(in.have());
+  EXPECT_EQ(in.latest().stamp, -T) << "step 0 gets the state of step -1";
+  EXPECT_TRUE(in.arrived(0.0));
+  in.release(T);  // step 1
+  EXPECT_EQ(in.latest().stamp, 0.0);
+  // What stays stale: a duplicate of a waiting state, anything not newer than the last handed over.
+  EXPECT_EQ(offer(T), Verdict::kAccepted);
+  EXPECT_EQ(offer(T), Verdict::kStale) << "duplicate of a waiting one";
+  EXPECT_EQ(offer(0.0), Verdict::kStale) << "the one handed over";
+  EXPECT_EQ(offer(-0.05), Verdict::kStale) << "older than the one handed over";
+  EXPECT_EQ(v.counters().accepted(), 3);
+  EXPECT_EQ(v.counters().stale(), 3);
+  EXPECT_EQ(v.last_stamp(2), T);  // the newest accepted
+  // The realtime rule (against the newest accepted) would have dropped the history sample:
+  MessageValidator arrival{1, 4, neighbours, 0.05};
+  EXPECT_EQ(arrival.check(msg(2, 0.0), 2, now + T), Verdict::kAccepted);
+  EXPECT_EQ(arrival.check(msg(2, -T), 2, now + T), Verdict::kStale);
+}
+
+TEST(NeighbourInbox, AnyArrivalOrderIsHandedOverInStampOrderAndOverflowDropsTheOldest) {
+  const unsigned seed = 20261214;
+  std::printf("seed %u\n", seed);
+  std::mt19937_64 rng(seed);
+  const double T = 0.1;
+  for (int trial = 0; trial < 50; ++trial) {
+    const int n = 1 + static_cast<int>(rng() % 40);
+    std::vector<int> order(n);
+    for (int q = 0; q < n; ++q) order[q] = q;
+    std::shuffle(order.begin(), order.end(), rng);
+    NeighbourInbox in;
+    for (int q : order) {
+      AgentMessage m;
+      m.id = 0;
+      m.stamp = q * T;
+      EXPECT_FALSE(in.insert(m, m.stamp + T));
+    }
+    ASSERT_EQ(in.waiting(), n);
+    for (int q = 0; q < n; ++q) ASSERT_EQ(in.waiting_stamp(q), q * T) << "trial " << trial;
+    // Step by step: at step k exactly the state of step k-1 is the newest handed over.
+    for (int k = 1; k <= n; ++k) {
+      in.release(k * T);
+      ASSERT_TRUE(in.have());
+      ASSERT_EQ(in.latest().stamp, (k - 1) * T);
+      ASSERT_EQ(in.waiting(), n - k);
+    }
+  }
+  NeighbourInbox full;
+  AgentMessage m;
+  for (int q = 0; q < NeighbourInbox::kCapacity; ++q) {
+    m.stamp = q;
+    ASSERT_FALSE(full.insert(m, q));
+  }
+  m.stamp = 1000;
+  EXPECT_TRUE(full.insert(m, 1000));
+  EXPECT_EQ(full.waiting(), NeighbourInbox::kCapacity);
+  EXPECT_EQ(full.waiting_stamp(0), 1.0) << "the oldest went";
+  EXPECT_EQ(full.waiting_stamp(NeighbourInbox::kCapacity - 1), 1000.0);
 }
 
 TEST(Validator, RejectsBadSetup) {

@@ -1,7 +1,7 @@
 // Checks every message an agent receives before its controller sees it (issue 6, Sec. 2): sender
 // known and a neighbour, sent on that sender's topic, finite numbers, plan_length in range, stamp
 // neither in the future (beyond a tolerance) nor older than (or equal to) the last accepted one
-// from that sender. A message that fails is dropped and counted; the validator's state changes
+// from that sender (or, lockstep, the last one handed to the controller: check(..., floor)). A message that fails is dropped and counted; the validator's state changes
 // only when a message is accepted. No allocation after construction, never throws in check().
 #pragma once
 
@@ -41,16 +41,21 @@ class MessageValidator {
 
   //! topic_id: the agent whose topic the message came on. now [s]: the receiver's clock.
   Verdict check(const AgentMessage& m, int topic_id, double now);
+  //! As check(), but stale unless the stamp is newer than `floor` [s] given by the caller, instead
+  //! of the last accepted one: lockstep passes NeighbourInbox::stale_floor() (the last message
+  //! handed to the controller, or the stamp itself for a duplicate), so that a sample arriving
+  //! after a newer one from the same sender (a late reader's history) is not stale.
+  Verdict check(const AgentMessage& m, int topic_id, double now, double floor);
 
   const ValidationCounters& counters() const { return counters_; }
-  //! Stamp of the last accepted message from `id` (-inf before the first).
+  //! Stamp of the newest accepted message from `id` (-inf before the first).
   double last_stamp(int id) const;
 
  private:
   int self_;
   double tolerance_;
   std::vector<char> neighbour_;   //!< (agents) 1 if a neighbour
-  std::vector<double> last_;      //!< (agents) last accepted stamp [s]
+  std::vector<double> last_;      //!< (agents) newest accepted stamp [s]
   ValidationCounters counters_;
 };
 
