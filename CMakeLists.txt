@@ -1,6 +1,7 @@
 # formation-mpc: distributed model-predictive formation control of quadcopter swarms.
 # Components, dependencies pointing one way:
 #   qp (dense QP solver) <- mpc (controller of one quadcopter) <- sim, net, dyn <- apps
+# testing/ holds support for the tests of every component (heap allocation counting).
 cmake_minimum_required(VERSION 3.25)
 project(formation_mpc VERSION 0.1.0 LANGUAGES CXX)
 
@@ -46,7 +47,7 @@ function(fmpc_add_gtest name)
 endfunction()
 
 # Components in dependency order; a folder that does not exist yet is skipped.
-foreach(component qp mpc dyn sim net apps bench)
+foreach(component testing qp mpc dyn sim net apps bench)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
   endif()

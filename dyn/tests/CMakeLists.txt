@@ -1,6 +1,6 @@
 fmpc_add_gtest(fmpc_dyn_tests
   SOURCES test_params.cpp test_model.cpp test_controller.cpp test_swarm.cpp test_allocation.cpp test_render.cpp
-  LIBS fmpc::dyn mujoco::mujoco
+  LIBS fmpc::dyn mujoco::mujoco fmpc::heap_count
   LABELS dyn)
 # `fmpc run --render` end to end (a 1 s run; skips when no EGL context can be made).
 # The fmpc target is defined later (apps/); the generator expression resolves at generation.

@@ -1,42 +1,17 @@
-// Steady-state control steps do not allocate: global operator new is counted in this TU.
+// Steady-state control steps do not allocate: every heap allocation of this executable is counted
+// (fmpc::heap_count interposes malloc, so Eigen's and operator new's are both seen).
 #include "harness.hpp"
 
+#include <fmpc/testing/heap_count.hpp>
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cstdio>
-#include <cstdlib>
-#include <new>
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n) { return operator new(n); }
-void* operator new(std::size_t n, std::align_val_t a) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::aligned_alloc(static_cast<std::size_t>(a), ((n + static_cast<std::size_t>(a) - 1) / static_cast<std::size_t>(a)) * static_cast<std::size_t>(a))) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t n, std::align_val_t a) { return operator new(n, a); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
 
 namespace fmpc {
 namespace {
 
 TEST(Allocations, NoneOver1000SteadyStateSteps) {
+  if (!testing::heap_allocations_counted()) GTEST_SKIP() << "allocator not interposed (sanitizer build)";
   // Four quadcopters crossing with a column, workspace and connectivity: the solver path, the
   // screening and the soft terms all run. Counted after a 20-step warm-up.
   for (auto form : {Formulation::kRobust, Formulation::kPaper}) {
@@ -48,14 +23,14 @@ TEST(Allocations, NoneOver1000SteadyStateSteps) {
     s.workspace.max = Eigen::Vector3d(2.5, 2.5, 3.0);
     testing::Scenario sc = testing::diagonal_cross(s, 0.01, 3);
     sc.obstacles = {Obstacle::cylinder(Eigen::Vector2d(1.0, 1.5), 0.1)};
-    const long at_setup = g_allocations.load();
+    const long at_setup = testing::heap_allocations();
     testing::Loop loop(sc);
-    EXPECT_GT(g_allocations.load(), at_setup) << "the counter must see the setup's allocations";
+    EXPECT_GT(testing::heap_allocations(), at_setup) << "the counter must see the setup's allocations";
     testing::Outcome out;
     for (int k = 0; k < 20; ++k) loop.step(k, out);
-    const long before = g_allocations.load();
+    const long before = testing::heap_allocations();
     for (int k = 20; k < 270; ++k) loop.step(k, out);  // 250 steps x 4 quadcopters = 1000 control steps
-    const long during = g_allocations.load() - before;
+    const long during = testing::heap_allocations() - before;
     EXPECT_EQ(during, 0) << to_string(form);
     EXPECT_TRUE(out.finite);
     // The paper formulation's steps here are mostly relaxed (issue 4 fast path: certificates,

@@ -1,46 +1,22 @@
 // solve() and solve_prepared() must not touch the heap once the output sizes are set: this test
-// counts every global operator new while solving (its own executable, so that the replacement
-// operator new sees nothing else).
-// The replacement operators pair malloc with free on purpose.
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-
+// counts every heap allocation (fmpc::heap_count interposes malloc: Eigen's and operator new's).
 #include "qp_oracle.hpp"
 
+#include <fmpc/testing/heap_count.hpp>
 #include <gtest/gtest.h>
 
-#include <atomic>
 #include <cstdio>
-#include <new>
-
-namespace {
-std::atomic<long> g_allocations{0};
-std::atomic<bool> g_counting{false};
-}  // namespace
-
-void* operator new(std::size_t size) {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
 
 namespace fmpc::qp::test {
 namespace {
 
 struct Counting {
-  Counting() {
-    g_allocations = 0;
-    g_counting = true;
-  }
-  ~Counting() { g_counting = false; }
-  long count() const { return g_allocations.load(); }
+  long start = fmpc::testing::heap_allocations();
+  long count() const { return fmpc::testing::heap_allocations() - start; }
 };
 
 TEST(QpSolverNoAlloc, SolveDoesNotAllocate) {
+  if (!fmpc::testing::heap_allocations_counted()) GTEST_SKIP() << "allocator not interposed (sanitizer build)";
   std::mt19937_64 rng(test_seed(23));
   const int n = 40, m = 120;
   Solver solver(n, 150);

@@ -1,39 +1,13 @@
-// Steady-state swarm steps allocate nothing (STYLE.md 1, issue 4 section 4): every operator new
-// of this executable is counted while a generated swarm flies.
+// Steady-state swarm steps allocate nothing (STYLE.md 1, issue 4 section 4). Every heap
+// allocation of this executable (fmpc::heap_count interposes malloc: operator new, Eigen and the
+// worker threads included) is counted while a generated swarm flies.
 #include <fmpc/sim/simulator.hpp>
 #include <fmpc/sim/swarm.hpp>
+#include <fmpc/testing/heap_count.hpp>
 
 #include <gtest/gtest.h>
 
-#include <atomic>
-#include <cstdlib>
-#include <new>
-
-namespace {
-std::atomic<long> g_allocations{0};
-}
-
-void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(size ? size : 1)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size) { return operator new(size); }
-void* operator new(std::size_t size, std::align_val_t al) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  const std::size_t a = static_cast<std::size_t>(al);
-  if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
-  throw std::bad_alloc();
-}
-void* operator new[](std::size_t size, std::align_val_t al) { return operator new(size, al); }
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete[](void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
-void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
-void operator delete[](void* p, std::size_t, std::align_val_t) noexcept { std::free(p); }
+#include <Eigen/Core>
 
 namespace fmpc::sim {
 namespace {
@@ -49,12 +23,13 @@ long allocations_over_steps(bool record, int threads, bool second_pass) {
   opt.threads = threads;
   Simulator sim(s, opt);
   for (int k = 0; k < 20; ++k) sim.step();  // warm up: buffers and controllers reach their sizes
-  const long before = g_allocations.load();
+  const long before = testing::heap_allocations();
   for (int k = 0; k < 50; ++k) sim.step();
-  return g_allocations.load() - before;
+  return testing::heap_allocations() - before;
 }
 
 TEST(SwarmAllocations, NoneInSteadyState) {
+  if (!testing::heap_allocations_counted()) GTEST_SKIP() << "allocator not interposed (sanitizer build)";
   EXPECT_EQ(allocations_over_steps(false, 1, false), 0);
   EXPECT_EQ(allocations_over_steps(true, 1, false), 0) << "recording writes into reserved buffers";
   EXPECT_EQ(allocations_over_steps(false, 2, false), 0) << "two worker threads";
@@ -62,10 +37,15 @@ TEST(SwarmAllocations, NoneInSteadyState) {
 }
 
 TEST(SwarmAllocations, CounterWorks) {
-  const long before = g_allocations.load();
-  auto* v = new std::vector<int>(100);
-  delete v;
-  EXPECT_GE(g_allocations.load() - before, 2);
+  if (!testing::heap_allocations_counted()) GTEST_SKIP() << "allocator not interposed (sanitizer build)";
+  const long before = testing::heap_allocations();
+  Eigen::VectorXd e = Eigen::VectorXd::Ones(50);  // Eigen calls malloc itself, not operator new
+  asm volatile("" : : "g"(e.data()) : "memory");  // the allocation escapes: it cannot be elided
+  const long eigen = testing::heap_allocations() - before;
+  std::vector<int> v(100, 1);
+  asm volatile("" : : "g"(v.data()) : "memory");
+  EXPECT_GE(eigen, 1) << "Eigen's allocation is seen";
+  EXPECT_GE(testing::heap_allocations() - before, eigen + 1) << "operator new's allocation is seen";
 }
 
 }  // namespace
