@@ -19,6 +19,21 @@ void read_number(const Reader& r, const YAML::Node& map, const std::string& path
   if (const YAML::Node n = map[key]) out = r.number(n, Reader::key(path, key));
 }
 
+struct NumberKey {
+  const char* key;
+  double* out;
+};
+
+// One mapping of numbers: its known keys are the numbers' and `others` (read by the caller), so
+// the list of keys and the reading cannot drift apart.
+void read_numbers(const Reader& r, const YAML::Node& map, const std::string& path, std::initializer_list<NumberKey> numbers,
+                  std::initializer_list<const char*> others = {}) {
+  std::vector<std::string> known(others.begin(), others.end());
+  for (const NumberKey& k : numbers) known.emplace_back(k.key);
+  r.keys(map, path, known);
+  for (const NumberKey& k : numbers) read_number(r, map, path, k.key, *k.out);
+}
+
 }  // namespace
 
 dyn::SwarmSettings mujoco_settings(const Scenario& sc) {
@@ -32,9 +47,12 @@ dyn::SwarmSettings mujoco_settings(const Scenario& sc) {
   } catch (const YAML::Exception& e) {
     r.fail("dynamics", std::string("not YAML: ") + e.what());
   }
-  const std::string p = "dynamics";
-  r.keys(root, p, {"feed", "position_feedforward", "reference_from_measured", "command_ramp_time", "physics_dt", "control_dt", "reference_period", "integrator",
-                   "vehicle", "gains", "disturbances"});
+  read_numbers(r, root, "dynamics",
+               {{"command_ramp_time", &s.command_ramp_time},
+                {"physics_dt", &s.physics_dt},
+                {"control_dt", &s.control_dt},
+                {"reference_period", &s.reference_period}},
+               {"feed", "position_feedforward", "reference_from_measured", "integrator", "vehicle", "gains", "disturbances"});
   if (const YAML::Node n = root["feed"])
     s.feed = r.choice(n, "dynamics.feed", {"velocity", "position"}) == "position" ? dyn::FeedMode::kPosition
                                                                                   : dyn::FeedMode::kVelocity;
@@ -42,58 +60,50 @@ dyn::SwarmSettings mujoco_settings(const Scenario& sc) {
   if (const YAML::Node n = root["reference_from_measured"])
     s.reference_from_measured = r.boolean(n, "dynamics.reference_from_measured");
   if (const YAML::Node n = root["integrator"]) s.rk4 = r.choice(n, "dynamics.integrator", {"euler", "rk4"}) == "rk4";
-  read_number(r, root, p, "command_ramp_time", s.command_ramp_time);
-  read_number(r, root, p, "physics_dt", s.physics_dt);
-  read_number(r, root, p, "control_dt", s.control_dt);
-  read_number(r, root, p, "reference_period", s.reference_period);
   if (const YAML::Node v = root["vehicle"]) {
-    const std::string q = "dynamics.vehicle";
-    r.keys(v, q, {"mass", "inertia", "arm_x", "arm_y", "rotor_thrust_min", "rotor_thrust_max", "motor_time_constant",
-                  "yaw_moment_coefficient", "linear_drag", "quadratic_drag"});
     auto& x = s.vehicle;
-    read_number(r, v, q, "mass", x.mass);
-    if (const YAML::Node n = v["inertia"]) x.inertia = r.vec3(n, q + ".inertia");
-    read_number(r, v, q, "arm_x", x.arm_x);
-    read_number(r, v, q, "arm_y", x.arm_y);
-    read_number(r, v, q, "rotor_thrust_min", x.rotor_thrust_min);
-    read_number(r, v, q, "rotor_thrust_max", x.rotor_thrust_max);
-    read_number(r, v, q, "motor_time_constant", x.motor_time_constant);
-    read_number(r, v, q, "yaw_moment_coefficient", x.yaw_moment_coefficient);
-    read_number(r, v, q, "linear_drag", x.linear_drag);
-    read_number(r, v, q, "quadratic_drag", x.quadratic_drag);
+    read_numbers(r, v, "dynamics.vehicle",
+                 {{"mass", &x.mass},
+                  {"arm_x", &x.arm_x},
+                  {"arm_y", &x.arm_y},
+                  {"rotor_thrust_min", &x.rotor_thrust_min},
+                  {"rotor_thrust_max", &x.rotor_thrust_max},
+                  {"motor_time_constant", &x.motor_time_constant},
+                  {"yaw_moment_coefficient", &x.yaw_moment_coefficient},
+                  {"linear_drag", &x.linear_drag},
+                  {"quadratic_drag", &x.quadratic_drag}},
+                 {"inertia"});
+    if (const YAML::Node n = v["inertia"]) x.inertia = r.vec3(n, "dynamics.vehicle.inertia");
   }
   if (const YAML::Node g = root["gains"]) {
-    const std::string q = "dynamics.gains";
-    r.keys(g, q, {"position_gain", "velocity_gain", "velocity_integral_gain", "integral_limit", "integral_error_band",
-                  "max_velocity_setpoint", "max_tilt", "max_climb_acceleration", "max_sink_acceleration",
-                  "attitude_frequency", "attitude_damping", "yaw_frequency", "yaw_damping", "thrust_headroom"});
     auto& x = s.gains;
-    read_number(r, g, q, "position_gain", x.position_gain);
-    read_number(r, g, q, "velocity_gain", x.velocity_gain);
-    read_number(r, g, q, "velocity_integral_gain", x.velocity_integral_gain);
-    read_number(r, g, q, "integral_limit", x.integral_limit);
-    read_number(r, g, q, "integral_error_band", x.integral_error_band);
-    read_number(r, g, q, "max_velocity_setpoint", x.max_velocity_setpoint);
-    read_number(r, g, q, "max_tilt", x.max_tilt);
-    read_number(r, g, q, "max_climb_acceleration", x.max_climb_acceleration);
-    read_number(r, g, q, "max_sink_acceleration", x.max_sink_acceleration);
-    read_number(r, g, q, "attitude_frequency", x.attitude_frequency);
-    read_number(r, g, q, "attitude_damping", x.attitude_damping);
-    read_number(r, g, q, "yaw_frequency", x.yaw_frequency);
-    read_number(r, g, q, "yaw_damping", x.yaw_damping);
-    read_number(r, g, q, "thrust_headroom", x.thrust_headroom);
+    read_numbers(r, g, "dynamics.gains",
+                 {{"position_gain", &x.position_gain},
+                  {"velocity_gain", &x.velocity_gain},
+                  {"velocity_integral_gain", &x.velocity_integral_gain},
+                  {"integral_limit", &x.integral_limit},
+                  {"integral_error_band", &x.integral_error_band},
+                  {"max_velocity_setpoint", &x.max_velocity_setpoint},
+                  {"max_tilt", &x.max_tilt},
+                  {"max_climb_acceleration", &x.max_climb_acceleration},
+                  {"max_sink_acceleration", &x.max_sink_acceleration},
+                  {"attitude_frequency", &x.attitude_frequency},
+                  {"attitude_damping", &x.attitude_damping},
+                  {"yaw_frequency", &x.yaw_frequency},
+                  {"yaw_damping", &x.yaw_damping},
+                  {"thrust_headroom", &x.thrust_headroom}});
   }
   if (const YAML::Node d = root["disturbances"]) {
     const std::string q = "dynamics.disturbances";
-    r.keys(d, q, {"wind", "gust_stddev", "gust_time_constant", "position_noise", "velocity_noise", "attitude_noise",
-                  "seed"});
     auto& x = s.disturbances;
+    read_numbers(r, d, q,
+                 {{"gust_stddev", &x.gust_stddev},
+                  {"gust_time_constant", &x.gust_time_constant},
+                  {"position_noise", &x.position_noise},
+                  {"velocity_noise", &x.velocity_noise},
+                  {"attitude_noise", &x.attitude_noise}},
+                 {"wind", "seed"});
     if (const YAML::Node n = d["wind"]) x.wind = r.vec3(n, q + ".wind");
-    read_number(r, d, q, "gust_stddev", x.gust_stddev);
-    read_number(r, d, q, "gust_time_constant", x.gust_time_constant);
-    read_number(r, d, q, "position_noise", x.position_noise);
-    read_number(r, d, q, "velocity_noise", x.velocity_noise);
-    read_number(r, d, q, "attitude_noise", x.attitude_noise);
     if (const YAML::Node n = d["seed"]) x.seed = static_cast<std::uint64_t>(r.integer(n, q + ".seed", 0, 1LL << 62));
   }
   try {
