@@ -44,7 +44,10 @@ constexpr double kScreenFaces = 0.1;  //!< [m] connectivity faces handed over wi
 //! its right-hand side by this (relative to 1 + |b| + the row's range over the box): far beyond
 //! the solver's acceptance tolerance (1e-9 relative), so the plain QP is infeasible for it too.
 constexpr double kCertifyMargin = 1e-6;
-constexpr double kZeroSlack = 1e-12;  //!< a slack at most this is 0 (its lower bound, to rounding)
+constexpr double kZeroSlack = 1e-12;
+//! [m] a workspace bound widened to the reachable extreme gets this much more, so that the row
+//! does not pass exactly through a vertex of the velocity box (a degenerate active set).
+constexpr double kReachMargin = 1e-6;  //!< a slack at most this is 0 (its lower bound, to rounding)
 constexpr int kWarmHistory = 2;  //!< active sets remembered from the last steps (warm start)
 constexpr int kWarmShift = 0;    //!< remembered rows move this many horizon steps per step of age
 //! Plain QPs: an active set of at least this many members is remembered and tried first at the
@@ -235,6 +238,7 @@ struct Controller::Impl {
   std::vector<RateRow> rate;    //!< input-rate rows (empty without acceleration limits)
   std::vector<int> rate_in;  //!< as step_in
   int rate_group = 0;
+  int workspace_group = 0;  //!< the workspace rows' group: hard, never given a slack
   Eigen::Vector3d u_prev = Eigen::Vector3d::Zero();  //!< u(k-1): first input of the committed plan
   // Rows handed to the solver.
   Eigen::MatrixXd Aq;
@@ -357,6 +361,7 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   conn_in.assign(conn.size() * kNormals, 0);
   n_groups = cap.groups;
   rate_group = n_groups - 2;
+  workspace_group = n_groups - 1;
   build_rate_rows();
   slot_of_group.assign(n_groups, -1);
   max_m = cap.m_max;
@@ -469,7 +474,6 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
   const double per_step_scale = 1.0 / hp;  // per-step potentials averaged over the horizon
   const int base_obstacle = static_cast<int>(others.size());
   const int base_link = base_obstacle + s.max_obstacles;
-  const int workspace_group = n_groups - 1;
   n_rows = n_conn = n_exp = 0;
   q.setZero();
   M.setZero();
@@ -615,12 +619,23 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
     }
   }
 
-  // Workspace box (Sec. 4.3) on every predicted position.
+  // Workspace box (Sec. 4.3) on every predicted position: hard rows, never relaxed (no slack in
+  // the relaxed QP). Each bound is widened to what is reachable within the velocity box: x(k+t+1)
+  // can get no lower than x0 + T (t+1) vmin (sum_s Lhat(t, s) = t + 1), so the upper row is
+  // x(k+t+1) <= max(max, x0 + T (t+1) vmin + kReachMargin), and alike for the lower one. From
+  // inside the box the rows are the box itself (u = 0 holds them); from outside they demand the
+  // fastest way back. Either way an input holding every workspace row exists within the velocity
+  // box, so the relaxed QP is always feasible and a wall is never traded for a slack of the
+  // collision or connectivity rows (the paper formulation's closed loop used to leave the box so,
+  // docs/controller.md "Workspace box").
   if (s.workspace.enabled) {
     for (int t = 0; t < hp; ++t)
       for (int a = 0; a < 3; ++a) {
-        add_row(t, workspace_group, Eigen::Vector3d::Unit(a), s.workspace.max(a));
-        add_row(t, workspace_group, -Eigen::Vector3d::Unit(a), -s.workspace.min(a));
+        const double reach = T * (t + 1);
+        const double hi = std::max(s.workspace.max(a), x0(a) + reach * s.velocity_min(a) + kReachMargin);
+        const double lo = std::min(s.workspace.min(a), x0(a) + reach * s.velocity_max(a) - kReachMargin);
+        add_row(t, workspace_group, Eigen::Vector3d::Unit(a), hi);
+        add_row(t, workspace_group, -Eigen::Vector3d::Unit(a), -lo);
       }
   }
 
@@ -733,6 +748,7 @@ void Controller::Impl::rate_project(Eigen::Ref<Eigen::VectorXd> Uv) const {
 }
 
 void Controller::Impl::assign_slot(int r, int group) {
+  if (group == workspace_group) return;  // the workspace rows are never relaxed (build_rows_and_soft)
   if (slot_of_group[group] < 0) {
     if (n_slots < kMaxSlacks) {
       group_of_slot[n_slots] = group;

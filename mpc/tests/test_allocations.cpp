@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <new>
+#include <utility>
 
 namespace {
 std::atomic<long> g_allocations{0};
@@ -39,9 +40,11 @@ namespace {
 TEST(Allocations, NoneOver1000SteadyStateSteps) {
   // Four quadcopters crossing with a column, workspace and connectivity: the solver path, the
   // screening and the soft terms all run. Counted after a 20-step warm-up.
-  for (auto form : {Formulation::kRobust, Formulation::kPaper}) {
+  const std::pair<Formulation, int> cases[] = {{Formulation::kRobust, 15}, {Formulation::kPaper, 15}, {Formulation::kPaper, 25}};
+  for (auto [form, hp] : cases) {
     ControllerSettings s;
     s.apply_formulation_defaults(form);
+    s.prediction_horizon = hp;
     s.connectivity.max_distance = 3.2;
     s.workspace.enabled = true;
     s.workspace.min = Eigen::Vector3d(-0.5, -0.5, 0.0);
@@ -56,13 +59,14 @@ TEST(Allocations, NoneOver1000SteadyStateSteps) {
     const long before = g_allocations.load();
     for (int k = 20; k < 270; ++k) loop.step(k, out);  // 250 steps x 4 quadcopters = 1000 control steps
     const long during = g_allocations.load() - before;
-    EXPECT_EQ(during, 0) << to_string(form);
+    EXPECT_EQ(during, 0) << to_string(form) << " Hp " << hp;
     EXPECT_TRUE(out.finite);
-    // The paper formulation's steps here are mostly relaxed (issue 4 fast path: certificates,
-    // relaxed QP first, remembered active sets, slack variables changing the QP size).
-    std::printf("%s: %d relaxed, %d fallback of %d control steps\n", to_string(form), out.relaxed, out.fallback, 270 * 4);
+    // Many of the paper formulation's steps here are relaxed (issue 4 fast path: certificates,
+    // relaxed QP first, remembered active sets, slack variables changing the QP size): some at
+    // Hp 15, most at Hp 25.
+    std::printf("%s Hp %d: %d relaxed, %d fallback of %d control steps\n", to_string(form), hp, out.relaxed, out.fallback, 270 * 4);
     if (form == Formulation::kPaper) {
-      EXPECT_GT(out.relaxed, 100);
+      EXPECT_GT(out.relaxed, hp == 15 ? 20 : 100);
     }
   }
 }

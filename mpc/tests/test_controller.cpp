@@ -384,8 +384,8 @@ TEST(Controller, FastPathEqualsThePlainPathInAHardConstraintDeadlock) {
 }
 
 TEST(Controller, FastPathEqualsThePlainPathOnTheRelaxedBenchmarkSteps) {
-  // The recorded benchmark workload (fmpc bench step): in the paper formulation most steps are
-  // relaxed (an Eq. 25 row and the workspace box conflict). The same inputs go through a
+  // The recorded benchmark workload (fmpc bench step): in the paper formulation many steps are
+  // relaxed (Eq. 25 and Eq. 29 rows conflict: 18 of 120 at Hp 15, most at Hp 25). The same inputs go through a
   // fast-path controller (infeasibility certificate, one relaxed QP with every slack, our factor
   // handed to the solver, warm start from remembered active sets checked as a whole, relaxed QP
   // first after a relaxed step with the exact-penalty and Farkas shortcuts; at Hp = 25 no row is
@@ -409,10 +409,88 @@ TEST(Controller, FastPathEqualsThePlainPathOnTheRelaxedBenchmarkSteps) {
         solver_steps += a.iterations > 0;
       }
       EXPECT_LT(worst, 1e-9) << to_string(form) << " Hp " << hp;
+      std::printf("%s Hp %d: %d relaxed, %d solver steps of %zu\n", to_string(form), hp, relaxed, solver_steps, w.steps.size());
       if (form == Formulation::kPaper && hp >= 15) {
-        EXPECT_GT(relaxed, 50) << "the run must exercise relaxed steps";
+        EXPECT_GT(relaxed, hp == 15 ? 10 : 50) << "the run must exercise relaxed steps";
       }
       EXPECT_GT(solver_steps + relaxed, 3) << "the run must exercise the solver";
+    }
+  }
+}
+
+TEST(Controller, TheWorkspaceHoldsAtEveryPredictedStepOfTheBenchmarkWorkload) {
+  // The workspace rows are never relaxed: from inside the box every predicted position of every
+  // step, relaxed ones included, lies in the box (the relaxed QP used to trade the box for
+  // Eq. 25/29 slacks, and the paper formulation's closed loop flew 50 m out of it). The recorded
+  // quadcopter stays inside, and so do the others (their noisy positions within 5 sigma).
+  for (auto form : {Formulation::kPaper, Formulation::kRobust}) {
+    for (int hp : {5, 15, 25}) {
+      const workload::Workload w = workload::record(workload::benchmark_settings(form, hp));
+      const Eigen::Vector3d lo = w.settings.workspace.min, hi = w.settings.workspace.max;
+      Controller c(w.settings, w.formation);
+      int relaxed = 0;
+      double worst = 0.0, worst_other = 0.0;
+      auto outside = [&](const Eigen::Vector3d& p) { return std::max((lo - p).maxCoeff(), (p - hi).maxCoeff()); };
+      for (size_t k = 0; k < w.steps.size(); ++k) {
+        const StepInput in = w.input(k);
+        worst = std::max(worst, outside(in.position));
+        for (const auto& m : in.messages) worst_other = std::max(worst_other, outside(m.position));
+        const StepOutput& out = c.step(in);
+        relaxed += out.status == StepStatus::kRelaxed;
+        for (const auto& p : out.predicted) worst = std::max(worst, outside(p));
+      }
+      std::printf("%s Hp %d: %d relaxed; largest excursion %.3g m (own, predicted), %.3g m (others)\n",
+                  to_string(form), hp, relaxed, worst, worst_other);
+      EXPECT_LT(worst, 1e-7) << to_string(form) << " Hp " << hp;
+      EXPECT_LT(worst_other, 0.05) << to_string(form) << " Hp " << hp;
+      if (form == Formulation::kPaper && hp == 25) {
+        EXPECT_GT(relaxed, 100) << "relaxed steps must be covered";
+      }
+    }
+  }
+}
+
+TEST(Controller, OutsideTheWorkspaceItFliesBackAtFullSpeed) {
+  // Starting 0.61 m beyond the box's x = 2.5 face with a reference further out: the widened rows
+  // x(k+t+1) <= max(2.5, x0 + T (t+1) vmin) leave exactly one feasible x-motion, back at
+  // vmin = -3 m/s until inside; the QP is feasible (status optimal, not relaxed) and once inside
+  // the quadcopter stays inside, pressed on the face.
+  for (auto form : {Formulation::kPaper, Formulation::kRobust}) {
+    ControllerSettings s;
+    s.apply_formulation_defaults(form);
+    s.collision.constraints = ConstraintMode::kNone;
+    s.connectivity.constraints = ConstraintMode::kNone;
+    s.deadlock.enabled = false;
+    s.reference = ReferenceKind::kPredefined;
+    s.workspace.enabled = true;
+    s.workspace.min = Eigen::Vector3d(-0.5, -0.5, 0.0);
+    s.workspace.max = Eigen::Vector3d(2.5, 2.5, 3.0);
+    for (bool fast : {true, false}) {
+      s.fast_path = fast;
+      FormationData f;
+      f.id = 0;
+      f.predefined_reference.assign(100, Eigen::Vector3d(5.0, 1.0, 1.0));
+      Controller c(s, f);
+      StepInput in;
+      in.position = Eigen::Vector3d(3.11, 1.0, 1.0);
+      for (int k = 0; k < 20; ++k) {
+        in.time = k * s.period;
+        const double x0 = in.position.x();
+        const StepOutput& out = c.step(in);
+        ASSERT_EQ(out.status, StepStatus::kOptimal) << to_string(form) << " k " << k;
+        if (x0 > 2.5 + 0.3) {
+          // vmin, up to the rows' margin kReachMargin = 1e-6 m spread over one period.
+          EXPECT_NEAR(out.command.x(), s.velocity_min.x(), 1e-6 / s.period + 1e-9) << to_string(form) << " k " << k;
+        }
+        for (int t = 0; t < s.prediction_horizon; ++t)
+          EXPECT_LE(out.predicted[t].x(), std::max(2.5, x0 + s.period * (t + 1) * s.velocity_min.x()) + 2e-6)
+              << to_string(form) << " k " << k << " t " << t;
+        in.position += s.period * out.command;
+        if (k >= 2) {
+          EXPECT_LE(in.position.x(), 2.5 + 1e-9) << to_string(form) << " k " << k;
+        }
+      }
+      EXPECT_NEAR(in.position.x(), 2.5, 1e-6) << "pressed on the face (the reference is outside)";
     }
   }
 }

@@ -160,12 +160,15 @@ struct Solver::Impl {
     // H x_B = L (L' x_B).
     tmp.head(n).noalias() = L.topLeftCorner(n, n).triangularView<Eigen::Lower>().transpose() * x.head(n);
     z.head(n).noalias() = L.topLeftCorner(n, n).triangularView<Eigen::Lower>() * tmp.head(n);
-    if (nf > 0) {
+    // Free variables 0..nf-1 (none fixed, or only trailing ones such as the slacks of a relaxed
+    // QP): H_FF is the leading block of H, whose Cholesky factor is the leading block of L.
+    const bool prefix = nf > 0 && freev[static_cast<size_t>(nf - 1)] == nf - 1;
+    for (int a = 0; a < nf; ++a) gv(a) = (*f_)(freev[static_cast<size_t>(a)]) + z(freev[static_cast<size_t>(a)]);
+    if (nf > 0 && !prefix) {
       // Rows F of L as columns (contiguous dots), H_FF = L_F L_F' (lower triangle).
       for (int a = 0; a < nf; ++a) {
         const int fa = freev[static_cast<size_t>(a)];
         LFt.col(a).head(fa + 1) = L.row(fa).head(fa + 1).transpose();
-        gv(a) = (*f_)(fa) + z(fa);
       }
       for (int a = 0; a < nf; ++a) {
         const int fa = freev[static_cast<size_t>(a)];
@@ -178,7 +181,8 @@ struct Solver::Impl {
       Eigen::LLT<Eigen::Ref<MatrixXd>> llt_f(Kb);
       if (llt_f.info() != Eigen::Success) return false;
     }
-    const auto Lf = Kf.topLeftCorner(nf, nf).triangularView<Eigen::Lower>();
+    const MatrixXd& Kfac = prefix ? L : Kf;
+    const auto Lf = Kfac.topLeftCorner(nf, nf).triangularView<Eigen::Lower>();
     // u1 = L_FF^-1 g_F (kept in gv).
     Lf.solveInPlace(gv.head(nf));
     if (nr > 0) {
