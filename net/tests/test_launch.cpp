@@ -122,6 +122,26 @@ class Launch {
   int n_ = 0;
 };
 
+//! The launch's exact positions equal the in-process Simulator's step for step, to 1e-9 m (one
+//! failure names the first step and agent that differ); returns the largest difference.
+double expect_equal_to_simulator(const LaunchRun& r, const sim::Trajectory& t, int n) {
+  if (static_cast<int>(r.x.size()) != t.records()) {
+    ADD_FAILURE() << "launch recorded " << r.x.size() << " steps, the simulator " << t.records();
+    return std::numeric_limits<double>::infinity();
+  }
+  double worst = 0.0;
+  for (int k = 0; k < t.records(); ++k)
+    for (int i = 0; i < n; ++i) {
+      const double d = (r.x[static_cast<size_t>(k)][static_cast<size_t>(i)] - t.x(k, i)).cwiseAbs().maxCoeff();
+      if (!(d <= 1e-9)) {
+        ADD_FAILURE() << "step " << k << " agent " << i << ": " << d << " m from the simulator";
+        return d;
+      }
+      worst = std::max(worst, d);
+    }
+  return worst;
+}
+
 double planar_distance(const Eigen::Vector3d& a, const Eigen::Vector3d& b, bool planar) {
   const Eigen::Vector3d d = a - b;
   return planar ? d.head<2>().norm() : d.norm();
@@ -193,13 +213,7 @@ TEST(Launch, LockstepWithoutNoiseEqualsTheSimulatorStepForStep) {
   const LaunchRun r = l.finish(90);
   sim::Simulator s(sc);
   const sim::Trajectory& t = s.run();
-  ASSERT_EQ(static_cast<int>(r.x.size()), t.records());
-  double worst = 0.0;
-  for (int k = 0; k < t.records(); ++k)
-    for (int i = 0; i < sc.size(); ++i) {
-      worst = std::max(worst, (r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff());
-      ASSERT_LE((r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff(), 1e-9) << "step " << k << " agent " << i;
-    }
+  const double worst = expect_equal_to_simulator(r, t, sc.size());
   std::printf("largest position difference to the simulator: %.3g m\n", worst);
   EXPECT_EQ(r.messages["totals"]["dropped_invalid"], 0);
 }
@@ -235,10 +249,7 @@ TEST(Launch, HoveringAnchorSharesItsZeroPlanFromTheFirstStepAsInProcess) {
       ++checked;
     }
   EXPECT_EQ(checked, 4);  // 0 <- {1, 2}, 1 <- {0, 2}
-  ASSERT_EQ(static_cast<int>(r.x.size()), t.records());
-  for (int k = 0; k < t.records(); ++k)
-    for (int i = 0; i < sc.size(); ++i)
-      ASSERT_LE((r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff(), 1e-9) << "step " << k << " agent " << i;
+  expect_equal_to_simulator(r, t, sc.size());
 }
 
 TEST(Launch, RigidBodyWorldInLockstepEqualsTheSimulatorStepForStep) {
@@ -256,13 +267,7 @@ TEST(Launch, RigidBodyWorldInLockstepEqualsTheSimulatorStepForStep) {
   const LaunchRun r = l.finish(90);
   sim::Simulator s(sc);
   const sim::Trajectory& t = s.run();
-  ASSERT_EQ(static_cast<int>(r.x.size()), t.records());
-  double worst = 0.0;
-  for (int k = 0; k < t.records(); ++k)
-    for (int i = 0; i < sc.size(); ++i) {
-      worst = std::max(worst, (r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff());
-      ASSERT_LE((r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff(), 1e-9) << "step " << k << " agent " << i;
-    }
+  const double worst = expect_equal_to_simulator(r, t, sc.size());
   std::printf("rigid bodies: %d steps, largest position difference to the simulator %.3g m\n", t.records(), worst);
   const double D = sc.controller.collision.safety_distance;
   EXPECT_GE(min_pair_distance(r, sc), D);
@@ -435,10 +440,7 @@ TEST(Launch, MalformedMessagesAreDroppedCountedAndChangeNothing) {
   // Nothing changed: the positions equal the simulator's.
   sim::Simulator s(sc);
   const sim::Trajectory& t = s.run();
-  ASSERT_EQ(static_cast<int>(r.x.size()), t.records());
-  for (int k = 0; k < t.records(); ++k)
-    for (int i = 0; i < sc.size(); ++i)
-      ASSERT_LE((r.x[k][i] - t.x(k, i)).cwiseAbs().maxCoeff(), 1e-9) << "step " << k << " agent " << i;
+  expect_equal_to_simulator(r, t, sc.size());
 }
 
 TEST(Launch, ChildrenDieWithTheLauncherEvenOnSigkill) {
