@@ -237,6 +237,9 @@ struct Controller::Impl {
   Eigen::VectorXd Ulin, Ulin_cur, U, Uunc, f, lb, ub, grad, fq, lbq, ubq, xq;
   Eigen::MatrixXd H, Hq;
   Eigen::LLT<Eigen::MatrixXd> llt;
+  bool h_soft = false;      //!< a soft term was added to H this step
+  bool llt_plain = false;   //!< llt holds the factor of the soft-term-free H of llt_kc
+  double llt_kc = 0.0;
   std::vector<StepRow> rows;
   int n_rows = 0;
   std::vector<ConnBlock> conn;
@@ -334,6 +337,7 @@ struct Controller::Impl {
   bool certify_by_multipliers() const;
   bool certify_by_cells();
   std::vector<int> rows_by_t, rows_t_start;  //!< step rows bucketed by predicted step (certify_by_cells)
+  std::vector<double> t_lhat;                //!< (Hp x Hu, row-major) T Lhat(t, s): position rows (write_row)
   std::vector<Eigen::Vector2d> cell_a;       //!< edge normals of one step's cell (certify_by_cells)
   std::vector<double> cell_b;
   bool slacks_zero() const;
@@ -378,6 +382,9 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   rows.resize(cap.step_rows);
   rows_by_t.assign(cap.step_rows, 0);
   rows_t_start.assign(hp + 1, 0);
+  t_lhat.assign(static_cast<size_t>(hp) * hu, 0.0);
+  for (int t = 0; t < hp; ++t)
+    for (int k = 0; k < hu; ++k) t_lhat[static_cast<size_t>(t) * hu + k] = T * hz.lhat(t, k);
   // One row per other quadcopter and obstacle at a step, 4 workspace rows in x-y, 4 box edges.
   cell_a.assign(cap.others + s.max_obstacles + 8, Eigen::Vector2d::Zero());
   cell_b.assign(cap.others + s.max_obstacles + 8, 0.0);
@@ -669,6 +676,7 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
   }
 
   if (any_per_step_soft) {
+    h_soft = true;
     hz.add_kron_blocks(M, 1.0, H, suffix);
     hz.transpose_apply(q, f, 1.0, true);
   }
@@ -682,7 +690,10 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
 void Controller::Impl::add_averaged_rows(terms::Limit kind, int group, const Eigen::Vector3d& mask3, double limit,
                                          double gain, double range, double eps, bool soft, bool hard,
                                          double hard_limit) {
-  if (soft) terms::add_averaged_soft(hz, kind, e0, mask3, limit, gain, range, eps, H, f, grad);
+  if (soft) {
+    h_soft = true;
+    terms::add_averaged_soft(hz, kind, e0, mask3, limit, gain, range, eps, H, f, grad);
+  }
   if (!hard || n_exp >= Aexp.rows()) return;
   const double v = terms::linearised_average_distance(hz, e0, grad);
   const bool collision = kind == terms::Limit::kCollision;
@@ -713,21 +724,33 @@ double Controller::Impl::row_value(int kind, int index, const Eigen::Ref<const E
 }
 
 void Controller::Impl::write_row(int r, int kind, int index, const Eigen::Vector3d& x0) {
-  Aq.row(r).setZero();
+  double* row_out = &Aq(r, 0);  // row-major: the row is contiguous
+  const int cols = static_cast<int>(Aq.cols());
+  // a' x(t+1) with x(t+1) = x0 + T sum_s Lhat(t,s) u_s: the coefficients (T Lhat(t,s)) a.
+  auto position_row = [&](int t, const Eigen::Vector3d& a) {
+    const double* tl = &t_lhat[static_cast<size_t>(t) * hu];
+    for (int sidx = 0; sidx < hu; ++sidx) {
+      row_out[3 * sidx] = tl[sidx] * a.x();
+      row_out[3 * sidx + 1] = tl[sidx] * a.y();
+      row_out[3 * sidx + 2] = tl[sidx] * a.z();
+    }
+    std::fill(row_out + n, row_out + cols, 0.0);  // slack columns
+  };
   switch (kind) {
     case 0: {
-      // a' (x0 + T sum_s Lhat(t,s) u_s) <= b.
       const StepRow& row = rows[index];
-      for (int sidx = 0; sidx < hu; ++sidx) Aq.block<1, 3>(r, 3 * sidx) = (T * hz.lhat(row.t, sidx)) * row.a.transpose();
+      position_row(row.t, row.a);
       bq(r) = row.b - row.a.dot(x0);
       break;
     }
     case 1:
-      Aq.row(r).head(n) = Aexp.row(index);
+      for (int j = 0; j < n; ++j) row_out[j] = Aexp(index, j);
+      std::fill(row_out + n, row_out + cols, 0.0);
       bq(r) = bexp(index);
       break;
     case 3: {
       const RateRow& row = rate[index];
+      std::fill(row_out, row_out + cols, 0.0);
       Aq(r, row.var) = row.sign;
       if (row.prev >= 0) Aq(r, row.prev) = -row.sign;
       bq(r) = row.b + (row.prev >= 0 ? 0.0 : row.sign * u_prev(row.axis));
@@ -737,7 +760,7 @@ void Controller::Impl::write_row(int r, int kind, int index, const Eigen::Vector
       const ConnBlock& b = conn[index / kNormals];
       const Eigen::Vector3d& a = normals().n[index % kNormals];
       const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
-      for (int sidx = 0; sidx < hu; ++sidx) Aq.block<1, 3>(r, 3 * sidx) = (T * hz.lhat(b.t, sidx)) * a.transpose();
+      position_row(b.t, a);
       bq(r) = h + a.dot(b.center) - a.dot(x0);
       break;
     }
@@ -1441,10 +1464,18 @@ const StepOutput& Controller::step(const StepInput& in) {
     for (int t = 0; t < hp; ++t) m.scratch3.col(t) = m.weight_mask(t) * m.w.col(t);
     m.hz.transpose_apply(m.scratch3, m.f, 2.0 * lambda * alpha, false);
 
+    m.h_soft = false;
     m.build_rows_and_soft(in, x0);
 
-    // Unconstrained optimum (A.12 when there is no soft term) by Cholesky.
-    m.llt.compute(m.H);
+    // Unconstrained optimum (A.12 when there is no soft term) by Cholesky. Without a soft term
+    // H is a pure function of kc (G, T and gamma are constant): when kc is the one of the last
+    // factorisation, which had no soft term either, H is bit for bit that matrix and its factor
+    // is kept (hard-constraint runs and quadcopters far from everyone: most steps).
+    if (!(m.llt_plain && !m.h_soft && kc == m.llt_kc)) {
+      m.llt.compute(m.H);
+      m.llt_plain = !m.h_soft && m.llt.info() == Eigen::Success;
+      m.llt_kc = kc;
+    }
     if (m.llt.info() == Eigen::Success && m.f.allFinite()) {
       m.Uunc = -m.f;
       m.llt.solveInPlace(m.Uunc);

@@ -9,6 +9,7 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <cstring>
 #include <cmath>
 #include <limits>
 #include <stdexcept>
@@ -80,6 +81,11 @@ struct Solver::Impl {
   MatrixXd L;   // (max_n x max_n)
   MatrixXd J0;  // (max_n x max_n), valid if j0_ready
   bool j0_ready = false;
+  //! J0 holds L^-T of the current L although j0_ready is false: prepare_factor() was given the
+  //! factor it already held (a constant Hessian, step after step), so ensure_j() need not invert
+  //! it again. j0_ready itself stays false until then, so every solve computes exactly what it
+  //! did without this (the unconstrained optimum by L, the first constraint by the same J0).
+  bool j0_cached = false;
 
   // Working factorisation: J = L^-T Q (n x n), R (q x q upper triangular), q active constraints.
   MatrixXd J, R;  // (max_n x max_n)
@@ -382,7 +388,10 @@ struct Solver::Impl {
   }
 
   void ensure_j() {
-    if (!j0_ready) invert_factor();
+    if (!j0_ready) {
+      if (j0_cached) j0_ready = true;
+      else invert_factor();
+    }
     if (!j_current) {
       J.topLeftCorner(n, n) = J0.topLeftCorner(n, n);
       j_current = true;
@@ -606,6 +615,7 @@ struct Solver::Impl {
   Status prepare_h(const MatRef& H) {
     const int nn = static_cast<int>(H.rows());
     n = 0;
+    j0_cached = false;
     if (nn < 1 || nn > max_n || H.cols() != nn) return Status::kInvalidInput;
     if (!H.allFinite()) return Status::kInvalidInput;
     const double hmax = H.cwiseAbs().maxCoeff();
@@ -628,11 +638,17 @@ struct Solver::Impl {
 
   Status prepare_l(const MatRef& Lin) {
     const int nn = static_cast<int>(Lin.rows());
+    const bool had_j0 = n == nn && (j0_ready || j0_cached);
     n = 0;
+    j0_cached = false;
     if (nn < 1 || nn > max_n || Lin.cols() != nn) return Status::kInvalidInput;
     for (int j = 0; j < nn; ++j)
       for (int i = j; i < nn; ++i)
         if (!std::isfinite(Lin(i, j))) return Status::kInvalidInput;
+    // The same factor as the one held (bit for bit): its inverse J0 stays valid.
+    bool same = had_j0;
+    for (int j = 0; j < nn && same; ++j)
+      same = std::memcmp(L.col(j).data() + j, Lin.col(j).data() + j, sizeof(double) * static_cast<size_t>(nn - j)) == 0;
     for (int j = 0; j < nn; ++j) {
       L.col(j).head(j).setZero();
       L.col(j).segment(j, nn - j) = Lin.col(j).segment(j, nn - j);
@@ -646,6 +662,7 @@ struct Solver::Impl {
     }
     n = nn;
     j0_ready = false;
+    j0_cached = same;
     return Status::kOptimal;
   }
 

@@ -356,6 +356,36 @@ TEST(QpSolver, PreparedFactorMatchesPlainSolve) {
   }
 }
 
+TEST(QpSolver, RepreparedSameFactorGivesBitwiseTheSameSolutions) {
+  // The MPC hands the same factor step after step (constant Hessian); the solver then keeps the
+  // inverse factor it formed (no second O(n^3) inversion). Oracle: a fresh solver given the same
+  // factor and problem, bit for bit; and after a different factor, again bit for bit (a stale
+  // inverse would give another solution).
+  std::mt19937_64 rng(test_seed(23));
+  Solver reused(20, 40);
+  int constrained = 0;
+  for (int t = 0; t < 60; ++t) {
+    // Three problems per Hessian, then a new Hessian; constraints active in most of them.
+    const Problem p = random_problem(20, 40, 1e3, rng);
+    const Eigen::MatrixXd L = p.H.llt().matrixL();
+    for (int k = 0; k < 3; ++k) {
+      Problem q = p;
+      q.f = p.f * (1.0 + 0.5 * k);
+      ASSERT_EQ(reused.prepare_factor(L), Status::kOptimal);
+      const Status a = reused.solve_prepared(q.f, q.lb, q.ub, q.A, q.b);
+      Solver fresh(20, 40);
+      ASSERT_EQ(fresh.prepare_factor(L), Status::kOptimal);
+      const Status b = fresh.solve_prepared(q.f, q.lb, q.ub, q.A, q.b);
+      ASSERT_EQ(a, b) << t << " " << k;
+      EXPECT_EQ(reused.iterations(), fresh.iterations()) << t << " " << k;
+      for (int i = 0; i < 20; ++i) ASSERT_EQ(reused.x()(i), fresh.x()(i)) << t << " " << k << " " << i;
+      constrained += fresh.iterations() > 0;
+    }
+  }
+  std::printf("constrained solves: %d of 180\n", constrained);
+  EXPECT_GT(constrained, 120) << "most solves must add constraints (the inverse factor is used)";
+}
+
 TEST(QpSolver, InvalidInputAndNonConvex) {
   Solver s(4, 3);
   const Eigen::MatrixXd H = Eigen::MatrixXd::Identity(3, 3);
