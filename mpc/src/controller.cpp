@@ -44,10 +44,10 @@ constexpr double kScreenFaces = 0.1;  //!< [m] connectivity faces handed over wi
 //! its right-hand side by this (relative to 1 + |b| + the row's range over the box): far beyond
 //! the solver's acceptance tolerance (1e-9 relative), so the plain QP is infeasible for it too.
 constexpr double kCertifyMargin = 1e-6;
-constexpr double kZeroSlack = 1e-12;
+constexpr double kZeroSlack = 1e-12;  //!< a slack at most this is 0 (its lower bound, to rounding)
 //! [m] a workspace bound widened to the reachable extreme gets this much more, so that the row
 //! does not pass exactly through a vertex of the velocity box (a degenerate active set).
-constexpr double kReachMargin = 1e-6;  //!< a slack at most this is 0 (its lower bound, to rounding)
+constexpr double kReachMargin = 1e-6;
 constexpr int kWarmHistory = 2;  //!< active sets remembered from the last steps (warm start)
 constexpr int kWarmShift = 0;    //!< remembered rows move this many horizon steps per step of age
 //! Plain QPs: an active set of at least this many members is remembered and tried first at the
@@ -232,6 +232,9 @@ struct Controller::Impl {
   std::vector<ConnBlock> conn;
   int n_conn = 0;
   Eigen::MatrixXd Aexp;         //!< (cap x 3Hu) explicit rows (Eq. 25, 29)
+  Eigen::MatrixXd Gsoft;        //!< (3Hu x cap) averaged soft terms: sqrt(rank1_kept) grad, one per pair
+  int n_soft = 0;
+  Eigen::Vector3d pp_soft = Eigen::Vector3d::Zero();  //!< their Kronecker coefficients per axis
   Eigen::VectorXd bexp;
   std::vector<int> exp_group;
   int n_exp = 0;
@@ -255,7 +258,17 @@ struct Controller::Impl {
   int prepared_nq = 0;  //!< size of the QP whose factor the solver holds this step, 0 none
   std::vector<int> group_of_slot;
   // Warm start from earlier steps' active sets.
-  std::array<ActiveMemory, kWarmHistory> memory;
+  //! Remembered active sets: [0, kWarmHistory) plain QPs, [kWarmHistory, 2 kWarmHistory) relaxed
+  //! ones (kept apart, so that neither kind evicts the other's).
+  std::array<ActiveMemory, 2 * kWarmHistory> memory;
+  ActiveMemory& memory_slot(bool relaxed) {
+    ActiveMemory* slot = &memory[relaxed ? kWarmHistory : 0];
+    for (int k = 0; k < kWarmHistory; ++k) {
+      ActiveMemory& mem = memory[(relaxed ? kWarmHistory : 0) + k];
+      if (!mem.valid || mem.age > slot->age) slot = &mem;
+    }
+    return *slot;
+  }
   std::vector<qp::ActiveConstraint> warm_guess;
   bool guess_pending = false;  //!< the next solve of this step tries a remembered set first
 
@@ -293,7 +306,21 @@ struct Controller::Impl {
   bool overflow = false;
   int add_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv, bool relaxed);
   bool solve_screened(bool relaxed, bool screen, int& iterations);
-  void write_row(int r, int kind, int index, const Eigen::Vector3d& x0);
+  void write_row(int r, int kind, int index);
+  double dense_normal(int kind, int index, Eigen::Ref<Eigen::VectorXd> a) const;
+  Eigen::VectorXd row_scratch;  //!< (3Hu) one dense row
+  // Remembered plain active sets checked with our own factor (issue 4, solve_remembered_plain).
+  struct GuessMember {
+    int kind = 0;   //!< 0-3 row kinds as sel_kind, 4 lower bound, 5 upper bound
+    int index = 0;  //!< row index in its array, or the variable
+  };
+  std::vector<GuessMember> gmem;  //!< (capacity 3Hu) the working set
+  Eigen::MatrixXd Vg, Sg;         //!< (3Hu x 3Hu) L^-1 N_W, Schur complement N_W' H^-1 N_W
+  Eigen::VectorXd rg, yg, tg;     //!< (3Hu) residuals at the unconstrained optimum, multipliers, scratch
+  bool solve_remembered_plain(int& iterations);
+  int row_group(int kind, int index) const;
+  MemoryEntry memory_entry(int kind, int index, int group) const;
+  int find_entry(const MemoryEntry& e, int shift) const;
   void assign_slot(int r, int group);
   Eigen::Vector3d x0_cache = Eigen::Vector3d::Zero();
   void emit(double time, bool relaxed, const char* status);
@@ -314,7 +341,7 @@ struct Controller::Impl {
   bool certify_by_multipliers() const;
   bool slacks_zero() const;
   bool recently_relaxed() const;
-  bool plain_guess_available() const;  //!< a large plain active set from a recent step
+  bool plain_guess_available(int min_size) const;  //!< a plain active set of min_size or more from a recent step
   bool solve_fast(int& iterations, StepStatus& status);
   Eigen::VectorXd U_keep, xq_keep;
   mutable Eigen::VectorXd grad_keep;
@@ -354,6 +381,7 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   rows.resize(cap.step_rows);
   conn.resize(cap.conn_blocks);
   Aexp = Eigen::MatrixXd::Zero(cap.explicit_rows, n);
+  Gsoft = Eigen::MatrixXd::Zero(n, cap.explicit_rows);
   bexp = Eigen::VectorXd::Zero(cap.explicit_rows);
   exp_group.assign(cap.explicit_rows, 0);
   step_in.assign(cap.step_rows, 0);
@@ -388,6 +416,10 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
     mem.unconstrained = Eigen::VectorXd::Zero(n);
   }
   warm_guess.reserve(n_max);
+  row_scratch = Eigen::VectorXd::Zero(n);
+  gmem.reserve(n);
+  Vg = Sg = Eigen::MatrixXd::Zero(n, n);
+  rg = yg = tg = Eigen::VectorXd::Zero(n);
 }
 
 // Neighbour predictions: Eq. 13 (first_input), shifted shared plans (plan), static (Sec. 4.1.1).
@@ -475,6 +507,8 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
   const int base_obstacle = static_cast<int>(others.size());
   const int base_link = base_obstacle + s.max_obstacles;
   n_rows = n_conn = n_exp = 0;
+  n_soft = 0;
+  pp_soft.setZero();
   q.setZero();
   M.setZero();
   bool any_per_step_soft = false;
@@ -643,6 +677,18 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
     hz.add_kron_blocks(M, 1.0, H, suffix);
     hz.transpose_apply(q, f, 1.0, true);
   }
+  // The averaged soft terms' Hessian parts (Eq. 28 / 32 convexified), all pairs at once: one
+  // rank-k update and one pass for the Kronecker part, on the lower triangle, then mirrored
+  // (per pair, 7 full rank-one updates and 7 passes cost 0.8 us more at Hp 15).
+  if (n_soft > 0 || pp_soft.any()) {
+    for (int j = 0; j < n; ++j)
+      for (int k = 0; k < n_soft; ++k) H.col(j).tail(n - j) += Gsoft(j, k) * Gsoft.col(k).tail(n - j);
+    if (pp_soft.any())
+      for (int b = 0; b < hu; ++b)
+        for (int a = b; a < hu; ++a)
+          for (int d = 0; d < 3; ++d) H(3 * a + d, 3 * b + d) += pp_soft(d) * hz.ltl(a, b);
+    H.triangularView<Eigen::StrictlyUpper>() = H.transpose();
+  }
 }
 
 // The horizon-averaged terms of one pair (quadcopter or obstacle), e0 = P_X x_i(k) - Y (Eq. 23)
@@ -653,7 +699,17 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
 void Controller::Impl::add_averaged_rows(terms::Limit kind, int group, const Eigen::Vector3d& mask3, double limit,
                                          double gain, double range, double eps, bool soft, bool hard,
                                          double hard_limit) {
-  if (soft) terms::add_averaged_soft(hz, kind, e0, mask3, limit, gain, range, eps, H, f, grad);
+  if (soft) {
+    // Eq. 26-28 / 30-32 convexified (terms::add_averaged_soft), its Hessian terms accumulated:
+    // rank-one parts as columns of Gsoft, Kronecker parts as per-axis coefficients, added to H
+    // once for all pairs at the end of build_rows_and_soft.
+    const terms::QuadraticModel qm = terms::averaged_soft_model(hz, kind, e0, limit, gain, range, eps, grad);
+    if (qm.active) {
+      f += qm.potential.d1 * grad;  // Eq. 27 / 31
+      if (qm.rank1_kept > 0.0 && n_soft < Gsoft.cols()) Gsoft.col(n_soft++) = std::sqrt(qm.rank1_kept) * grad;
+      if (qm.pp_kept > 0.0) pp_soft += (qm.pp_kept * T * T / hp) * mask3;
+    }
+  }
   if (!hard || n_exp >= Aexp.rows()) return;
   const double v = terms::linearised_average_distance(hz, e0, grad);
   const bool collision = kind == terms::Limit::kCollision;
@@ -683,36 +739,39 @@ double Controller::Impl::row_value(int kind, int index, const Eigen::Ref<const E
   }
 }
 
-void Controller::Impl::write_row(int r, int kind, int index, const Eigen::Vector3d& x0) {
-  Aq.row(r).setZero();
+// The row (kind, index) as a dense normal on U: a'U <= returned right-hand side (a: n entries).
+double Controller::Impl::dense_normal(int kind, int index, Eigen::Ref<Eigen::VectorXd> a) const {
+  a.setZero();
   switch (kind) {
     case 0: {
       // a' (x0 + T sum_s Lhat(t,s) u_s) <= b.
       const StepRow& row = rows[index];
-      for (int sidx = 0; sidx < hu; ++sidx) Aq.block<1, 3>(r, 3 * sidx) = (T * hz.lhat(row.t, sidx)) * row.a.transpose();
-      bq(r) = row.b - row.a.dot(x0);
-      break;
+      for (int sidx = 0; sidx < hu; ++sidx) a.segment<3>(3 * sidx) = (T * hz.lhat(row.t, sidx)) * row.a;
+      return row.b - row.a.dot(x0_cache);
     }
     case 1:
-      Aq.row(r).head(n) = Aexp.row(index);
-      bq(r) = bexp(index);
-      break;
+      a = Aexp.row(index).transpose();
+      return bexp(index);
     case 3: {
       const RateRow& row = rate[index];
-      Aq(r, row.var) = row.sign;
-      if (row.prev >= 0) Aq(r, row.prev) = -row.sign;
-      bq(r) = row.b + (row.prev >= 0 ? 0.0 : row.sign * u_prev(row.axis));
-      break;
+      a(row.var) = row.sign;
+      if (row.prev >= 0) a(row.prev) = -row.sign;
+      return row.b + (row.prev >= 0 ? 0.0 : row.sign * u_prev(row.axis));
     }
     default: {
       const ConnBlock& b = conn[index / kNormals];
-      const Eigen::Vector3d& a = normals().n[index % kNormals];
+      const Eigen::Vector3d& nk = normals().n[index % kNormals];
       const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
-      for (int sidx = 0; sidx < hu; ++sidx) Aq.block<1, 3>(r, 3 * sidx) = (T * hz.lhat(b.t, sidx)) * a.transpose();
-      bq(r) = h + a.dot(b.center) - a.dot(x0);
-      break;
+      for (int sidx = 0; sidx < hu; ++sidx) a.segment<3>(3 * sidx) = (T * hz.lhat(b.t, sidx)) * nk;
+      return h + nk.dot(b.center) - nk.dot(x0_cache);
     }
   }
+}
+
+void Controller::Impl::write_row(int r, int kind, int index) {
+  Aq.row(r).tail(Aq.cols() - n).setZero();
+  bq(r) = dense_normal(kind, index, row_scratch);
+  Aq.row(r).head(n) = row_scratch.transpose();
 }
 
 // Input-rate rows (issue 5): a_min T <= u(k+s) - u(k+s-1) <= a_max T per axis, s = 0..Hu-1, as
@@ -826,9 +885,7 @@ bool Controller::Impl::prepare_solver(int nq) {
 // Records the active set of the solution used this step, in terms of rows and variables that
 // can be found again in a later step (issue 4: warm start from the previous active set).
 void Controller::Impl::remember_active(bool relaxed) {
-  ActiveMemory* slot = &memory[0];
-  for (auto& mem : memory)
-    if (!mem.valid || mem.age > slot->age) slot = &mem;
+  ActiveMemory* slot = &memory_slot(relaxed);
   slot->valid = true;
   slot->relaxed = relaxed;
   slot->age = 0;
@@ -839,21 +896,7 @@ void Controller::Impl::remember_active(bool relaxed) {
     MemoryEntry e;
     if (c.kind == qp::ActiveConstraint::Kind::kRow) {
       if (c.index >= m_sel) continue;
-      e.type = MemoryEntry::Type::kRow;
-      e.kind = sel_kind[c.index];
-      e.index = sel_index[c.index];
-      e.group = sel_group[c.index];
-      if (e.kind == 0) {
-        const StepRow& r = rows[e.index];
-        e.t = r.t;
-        e.sub = r.sub;
-        e.stride = 1;
-        for (int k = e.index + 1; k < n_rows && rows[k].group == r.group && rows[k].t == r.t; ++k) ++e.stride;
-        e.stride += r.sub;
-      } else if (e.kind == 2) {
-        e.t = conn[e.index / kNormals].t;
-        e.sub = e.index % kNormals;
-      }
+      e = memory_entry(sel_kind[c.index], sel_index[c.index], sel_group[c.index]);
     } else if (c.index < n) {
       e.type = c.kind == qp::ActiveConstraint::Kind::kLower ? MemoryEntry::Type::kLower : MemoryEntry::Type::kUpper;
       e.index = c.index;
@@ -867,9 +910,51 @@ void Controller::Impl::remember_active(bool relaxed) {
   }
 }
 
+// A row of this step as a memory entry (kind, index, group and, for step rows and connectivity
+// faces, where it sits in the horizon), to be found again at a later step (find_entry).
+MemoryEntry Controller::Impl::memory_entry(int kind, int index, int group) const {
+  MemoryEntry e;
+  e.type = MemoryEntry::Type::kRow;
+  e.kind = kind;
+  e.index = index;
+  e.group = group;
+  if (kind == 0) {
+    const StepRow& r = rows[index];
+    e.t = r.t;
+    e.sub = r.sub;
+    e.stride = 1;
+    for (int k = index + 1; k < n_rows && rows[k].group == r.group && rows[k].t == r.t; ++k) ++e.stride;
+    e.stride += r.sub;
+  } else if (kind == 2) {
+    e.t = conn[index / kNormals].t;
+    e.sub = index % kNormals;
+  }
+  return e;
+}
+
+int Controller::Impl::row_group(int kind, int index) const {
+  switch (kind) {
+    case 0: return rows[index].group;
+    case 1: return exp_group[index];
+    case 3: return rate_group;
+    default: return conn[index / kNormals].group;
+  }
+}
+
 // The row of this step that corresponds to a remembered one `shift` steps later in the horizon
 // (its step t - shift), selected for the solver; returns its position in the selection or -1.
 int Controller::Impl::map_entry(const MemoryEntry& e, int shift, bool relaxed) {
+  const int index = find_entry(e, shift);
+  if (index < 0) return -1;
+  select(e.kind, index, e.group);
+  const int pos = selected(e.kind, index) - 1;
+  if (pos >= 0 && relaxed) assign_slot(pos, e.group);
+  return pos;
+}
+
+// The index of the row of this step that corresponds to a remembered one `shift` steps later in
+// the horizon (its step t - shift), or -1.
+int Controller::Impl::find_entry(const MemoryEntry& e, int shift) const {
   int index = -1;
   switch (e.kind) {
     case 0: {
@@ -897,11 +982,7 @@ int Controller::Impl::map_entry(const MemoryEntry& e, int shift, bool relaxed) {
       break;
     }
   }
-  if (index < 0) return -1;
-  select(e.kind, index, e.group);
-  const int pos = selected(e.kind, index) - 1;
-  if (pos >= 0 && relaxed) assign_slot(pos, e.group);
-  return pos;
+  return index;
 }
 
 // Warm start (issue 4): the remembered active set of the earlier step whose unconstrained optimum
@@ -914,6 +995,7 @@ void Controller::Impl::propose_guess(bool relaxed) {
   double best_distance = kInf;
   for (const auto& mem : memory) {
     if (!mem.valid || mem.relaxed != relaxed || mem.age > kWarmHistory) continue;
+    if (!relaxed && static_cast<int>(mem.entries.size()) < kPlainGuessMin) continue;  // small plain sets: our check only
     const double dist = (mem.unconstrained - Uunc).squaredNorm();
     if (dist < best_distance) {
       best_distance = dist;
@@ -958,7 +1040,7 @@ int Controller::Impl::select(int kind, int index, int group) {
   sel_kind[m_sel] = kind;
   sel_index[m_sel] = index;
   sel_group[m_sel] = group;
-  write_row(m_sel, kind, index, x0_cache);
+  write_row(m_sel, kind, index);
   ++m_sel;
   return 1;
 }
@@ -1123,7 +1205,10 @@ bool Controller::Impl::solve_screened(bool relaxed, bool screen, int& iterations
       // Relaxed QPs, and plain QPs with large active sets: for the plain QPs with few active rows
       // (robust formulation) a remembered set that fails its check costs more than the cold solve
       // (measured: p99 +30 %).
-      if (relaxed || static_cast<int>(solver.active_set().size()) >= kPlainGuessMin) remember_active(relaxed);
+      // Every final active set is remembered: the next plain QP checks it with our own factor
+      // first (solve_remembered_plain, cheap); the solver's own check of a remembered set is
+      // tried only for sets of at least kPlainGuessMin members (plain_guess_available).
+      remember_active(relaxed);
       return true;
     }
     if (!screen) return false;
@@ -1162,15 +1247,166 @@ bool Controller::Impl::slacks_zero() const {
   return true;
 }
 
-bool Controller::Impl::plain_guess_available() const {
+bool Controller::Impl::plain_guess_available(int min_size) const {
   for (const auto& mem : memory)
-    if (mem.valid && !mem.relaxed && mem.age <= kWarmHistory) return true;
+    if (mem.valid && !mem.relaxed && mem.age <= kWarmHistory && static_cast<int>(mem.entries.size()) >= min_size)
+      return true;
   return false;
 }
 
 bool Controller::Impl::recently_relaxed() const {
   for (const auto& mem : memory)
     if (mem.valid && mem.relaxed && mem.age <= kWarmHistory) return true;
+  return false;
+}
+
+// Issue 4: the plain QP from the remembered active set of a recent step, with our own Cholesky
+// factor of H and no solver. On the working set W (rows as equalities, bounds fixed; normals N,
+// right-hand sides c) the equality-constrained optimum is
+//     U = Uunc - H^-1 N y,   (N' H^-1 N) y = N' Uunc - c,
+// computed as V = L^-1 N, S = V'V (Cholesky), U = Uunc - L^-T V y. It is the optimum of the
+// full QP when every KKT condition holds: y >= 0 (dual), every bound and every candidate row
+// outside W satisfied (primal; stationarity and complementarity hold by construction). Rounds:
+// negative multipliers leave W, violated bounds and rows join it (kGuessRounds at most). Strict
+// tolerances (1e-10 on rows and bounds, 1e-9 relative on multipliers), tighter than the solver's
+// acceptance, so the answer is the plain path's to rounding. False (nothing changed but X) if
+// no remembered set, dependent normals, or no convergence within the rounds: the solver decides.
+bool Controller::Impl::solve_remembered_plain(int& iterations) {
+  constexpr int kGuessRounds = 8;
+  constexpr double kPrimalTol = 1e-10;
+  constexpr double kDualTol = 1e-9;
+  constexpr double kPivot = 1e-12;
+  const ActiveMemory* best = nullptr;
+  double best_distance = kInf;
+  for (const auto& mem : memory) {
+    if (!mem.valid || mem.relaxed || mem.age > kWarmHistory) continue;
+    const double dist = (mem.unconstrained - Uunc).squaredNorm();
+    if (dist < best_distance) {
+      best_distance = dist;
+      best = &mem;
+    }
+  }
+  if (!best) return false;
+  gmem.clear();
+  const int shift = kWarmShift * best->age;
+  for (const MemoryEntry& e : best->entries) {
+    if (static_cast<int>(gmem.size()) >= n) break;
+    if (e.type == MemoryEntry::Type::kRow) {
+      const int index = find_entry(e, shift);
+      if (index >= 0) gmem.push_back({e.kind, index});
+    } else if (e.type == MemoryEntry::Type::kLower || e.type == MemoryEntry::Type::kUpper) {
+      const int i = e.index - 3 * shift;
+      if (i >= 0 && i < n) gmem.push_back({e.type == MemoryEntry::Type::kLower ? 4 : 5, i});
+    }
+  }
+  const auto L = llt.matrixL();
+  int changes = 0;
+  for (int round = 0; round < kGuessRounds; ++round) {
+    const int nw = static_cast<int>(gmem.size());
+    if (nw == 0 || nw > n) return false;
+    // Normals (columns of Vg), residuals at the unconstrained optimum.
+    for (int k = 0; k < nw; ++k) {
+      const GuessMember& g = gmem[k];
+      auto col = Vg.col(k);
+      double c;
+      if (g.kind >= 4) {
+        col.setZero();
+        col(g.index) = g.kind == 5 ? 1.0 : -1.0;
+        c = g.kind == 5 ? ub(g.index) : -lb(g.index);
+      } else {
+        c = dense_normal(g.kind, g.index, col);
+      }
+      rg(k) = col.dot(Uunc) - c;
+    }
+    // Column by column (the matrix kernels' packing costs more than the work at this size).
+    for (int k = 0; k < nw; ++k) L.solveInPlace(Vg.col(k));
+    auto S = Sg.topLeftCorner(nw, nw);
+    for (int k = 0; k < nw; ++k)
+      for (int c = 0; c <= k; ++c) S(k, c) = Vg.col(k).dot(Vg.col(c));
+    for (int k = 0; k < nw; ++k) tg(k) = S(k, k);
+    {
+      Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> ls(S);
+      if (ls.info() != Eigen::Success) return false;
+    }
+    for (int k = 0; k < nw; ++k)
+      if (!(S(k, k) * S(k, k) > kPivot * tg(k))) return false;  // (nearly) dependent normals
+    auto y = yg.head(nw);
+    y = rg.head(nw);
+    S.triangularView<Eigen::Lower>().solveInPlace(y);
+    S.triangularView<Eigen::Lower>().transpose().solveInPlace(y);
+    tg.setZero();
+    for (int k = 0; k < nw; ++k) tg += y(k) * Vg.col(k);
+    L.transpose().solveInPlace(tg);
+    U = Uunc - tg;
+    if (!U.allFinite()) return false;
+    hz.positions(x0_cache, U, X);
+    // Dual: negative multipliers leave.
+    bool changed = false;
+    const double dtol = kDualTol * (1.0 + y.cwiseAbs().maxCoeff());
+    int keep = 0;
+    for (int k = 0; k < nw; ++k) {
+      if (y(k) < -dtol) {
+        changed = true;
+        ++changes;
+        continue;
+      }
+      gmem[keep++] = gmem[k];
+    }
+    gmem.resize(keep);
+    // Primal: bounds, then every candidate row (members hold with equality, to rounding).
+    auto join = [&](int kind, int index) {
+      changed = true;
+      ++changes;
+      if (static_cast<int>(gmem.size()) < n) gmem.push_back({kind, index});
+    };
+    for (int i = 0; i < n; ++i) {
+      if (U(i) < lb(i) - kPrimalTol * (1.0 + std::abs(lb(i)))) join(4, i);
+      else if (U(i) > ub(i) + kPrimalTol * (1.0 + std::abs(ub(i)))) join(5, i);
+    }
+    for (int i = 0; i < n_rows; ++i)
+      if (row_value(0, i, U) > kPrimalTol * (1.0 + std::abs(rows[i].b))) join(0, i);
+    for (int i = 0; i < n_exp; ++i)
+      if (row_value(1, i, U) > kPrimalTol * (1.0 + std::abs(bexp(i)))) join(1, i);
+    for (int i = 0; i < static_cast<int>(rate.size()); ++i)
+      if (row_value(3, i, U) > kPrimalTol * (1.0 + std::abs(rate[i].b))) join(3, i);
+    const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
+    for (int bi = 0; bi < n_conn; ++bi) {
+      const ConnBlock& b = conn[bi];
+      if ((X.col(b.t) - b.center).norm() <= h) continue;
+      int worst = -1;
+      double worst_value = kPrimalTol * (1.0 + h);
+      for (int k = 0; k < kNormals; ++k) {
+        const double v = row_value(2, bi * kNormals + k, U);
+        if (v > worst_value) {
+          worst_value = v;
+          worst = k;
+        }
+      }
+      if (worst >= 0) join(2, bi * kNormals + worst);
+    }
+    if (!changed) {
+      iterations += changes;
+      // Remember this set for the next step (as remember_active does for the solver's).
+      ActiveMemory* slot = &memory_slot(false);
+      slot->valid = true;
+      slot->relaxed = false;
+      slot->age = 0;
+      slot->unconstrained = Uunc;
+      slot->entries.clear();
+      for (const GuessMember& g : gmem) {
+        if (slot->entries.size() == slot->entries.capacity()) break;
+        MemoryEntry e;
+        if (g.kind >= 4) {
+          e.type = g.kind == 4 ? MemoryEntry::Type::kLower : MemoryEntry::Type::kUpper;
+          e.index = g.index;
+        } else {
+          e = memory_entry(g.kind, g.index, row_group(g.kind, g.index));
+        }
+        slot->entries.push_back(e);
+      }
+      return true;
+    }
+  }
   return false;
 }
 
@@ -1190,7 +1426,19 @@ bool Controller::Impl::solve_fast(int& iterations, StepStatus& status) {
     return solve_screened(true, false, iterations);
   };
   const bool certified = certify_infeasible();
-  if (certified || recently_relaxed()) {
+  const bool relaxed_first = certified || recently_relaxed();
+  // The plain QP first: a remembered active set checked with our factor, without the solver
+  // (not with a QP sink: the dump shows the rows handed to the solver).
+  bool plain_tried = false;
+  if (!relaxed_first && !sink && plain_guess_available(1)) {
+    if (solve_remembered_plain(iterations)) {
+      status = StepStatus::kOptimal;
+      return true;
+    }
+    plain_tried = true;  // the solver's check of the same set would fail alike: start it cold
+  }
+  select_near(Xlin);
+  if (relaxed_first) {
     if (relaxed_screened()) {
       if (!certified && slacks_zero()) {
         status = StepStatus::kOptimal;
@@ -1212,7 +1460,7 @@ bool Controller::Impl::solve_fast(int& iterations, StepStatus& status) {
     }
     if (certified) return false;
   }
-  guess_pending = plain_guess_available();
+  guess_pending = !plain_tried && plain_guess_available(kPlainGuessMin);
   if (solve_screened(false, true, iterations)) {
     status = StepStatus::kOptimal;
     return true;
@@ -1349,7 +1597,6 @@ const StepOutput& Controller::step(const StepInput& in) {
           m.U = m.Uunc;
           solved = true;
         } else {
-          m.select_near(m.Xlin);
           solved = m.solve_fast(iterations, status);
         }
       } else {

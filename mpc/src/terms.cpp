@@ -121,10 +121,9 @@ double linearised_average_distance(const Horizon& h, const Eigen::Ref<const Eige
   return e0.squaredNorm() / h.hp;
 }
 
-QuadraticModel add_averaged_soft(const Horizon& h, Limit kind, const Eigen::Ref<const Eigen::Matrix3Xd>& e0,
-                                 const Eigen::Vector3d& mask3, double limit, double gain, double range,
-                                 double eps, Eigen::Ref<Eigen::MatrixXd> H, Eigen::Ref<Eigen::VectorXd> f,
-                                 Eigen::Ref<Eigen::VectorXd> grad) {
+QuadraticModel averaged_soft_model(const Horizon& h, Limit kind, const Eigen::Ref<const Eigen::Matrix3Xd>& e0,
+                                   double limit, double gain, double range, double eps,
+                                   Eigen::Ref<Eigen::VectorXd> grad) {
   QuadraticModel m;
   // Eq. 19 at U = 0.
   m.delta = std::sqrt(e0.squaredNorm() / h.hp);
@@ -145,8 +144,17 @@ QuadraticModel add_averaged_soft(const Horizon& h, Limit kind, const Eigen::Ref<
   m.pp_exact = d1 / delta;
   m.rank1_kept = std::max(0.0, m.rank1_exact);
   m.pp_kept = std::max(0.0, m.pp_exact);
+  return m;
+}
+
+QuadraticModel add_averaged_soft(const Horizon& h, Limit kind, const Eigen::Ref<const Eigen::Matrix3Xd>& e0,
+                                 const Eigen::Vector3d& mask3, double limit, double gain, double range,
+                                 double eps, Eigen::Ref<Eigen::MatrixXd> H, Eigen::Ref<Eigen::VectorXd> f,
+                                 Eigen::Ref<Eigen::VectorXd> grad) {
+  const QuadraticModel m = averaged_soft_model(h, kind, e0, limit, gain, range, eps, grad);
+  if (!m.active) return m;
   // Eq. 27 / 31: the linear term rho' grad(delta) (= -k_rho P_U'(P_X x - Y) of the paper).
-  f += d1 * grad;
+  f += m.potential.d1 * grad;
   // Eq. 28 / 32 convexified: the positive semidefinite part only.
   if (m.rank1_kept > 0.0) H.noalias() += m.rank1_kept * grad * grad.transpose();
   if (m.pp_kept > 0.0) {

@@ -77,6 +77,13 @@ QuadraticModel add_averaged_soft(const Horizon& h, Limit kind, const Eigen::Ref<
                                  const Eigen::Vector3d& mask3, double limit, double gain, double range,
                                  double eps, Eigen::Ref<Eigen::MatrixXd> H, Eigen::Ref<Eigen::VectorXd> f,
                                  Eigen::Ref<Eigen::VectorXd> grad);
+//! The same model without adding it: the coefficients, and grad = grad(delta) at U = 0 (3Hu).
+//! add_averaged_soft adds potential.d1 grad to f, rank1_kept grad grad' and
+//! pp_kept T^2 (Lhat'Lhat (x) diag(mask3)) / Hp to H; the controller accumulates those terms of
+//! several pairs and adds them at once (one rank-k update, one pass for the Kronecker part).
+QuadraticModel averaged_soft_model(const Horizon& h, Limit kind, const Eigen::Ref<const Eigen::Matrix3Xd>& e0,
+                                   double limit, double gain, double range, double eps,
+                                   Eigen::Ref<Eigen::VectorXd> grad);
 
 //! Per-step soft term (robust formulation): scale * sum_t rho(||mask (x_i(t) - y(t))||), its
 //! quadratic model around the linearisation positions Xlin (3 x Hp) in position space:
