@@ -331,6 +331,8 @@ struct Controller::Impl {
   bool solve_screened(bool relaxed, bool screen, int& iterations);
   void write_row(int r, int kind, int index);
   double dense_normal(int kind, int index, Eigen::Ref<Eigen::VectorXd> a) const;
+  double dense_normal_to(int kind, int index, double* a) const;
+  std::vector<double> t_lhat;  //!< (Hp x Hu, row-major) T Lhat(t, s): position rows (dense_normal)
   Eigen::VectorXd row_scratch;  //!< (3Hu) one dense row
   // Remembered plain active sets checked with our own factor (issue 4, solve_remembered_plain).
   struct GuessMember {
@@ -408,6 +410,9 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   rows.resize(cap.step_rows);
   rows_by_t.assign(cap.step_rows, 0);
   rows_t_start.assign(hp + 1, 0);
+  t_lhat.assign(static_cast<size_t>(hp) * hu, 0.0);
+  for (int t = 0; t < hp; ++t)
+    for (int k = 0; k < hu; ++k) t_lhat[static_cast<size_t>(t) * hu + k] = T * hz.lhat(t, k);
   // One row per other quadcopter and obstacle at a step, 4 workspace rows in x-y, 4 box edges.
   cell_a.assign(cap.others + s.max_obstacles + 8, Eigen::Vector2d::Zero());
   cell_b.assign(cap.others + s.max_obstacles + 8, 0.0);
@@ -776,36 +781,50 @@ double Controller::Impl::row_value(int kind, int index, const Eigen::Ref<const E
 
 // The row (kind, index) as a dense normal on U: a'U <= returned right-hand side (a: n entries).
 double Controller::Impl::dense_normal(int kind, int index, Eigen::Ref<Eigen::VectorXd> a) const {
-  a.setZero();
+  return dense_normal_to(kind, index, a.data());
+}
+
+// dense_normal into n contiguous doubles (a row of the row-major Aq, or a vector).
+double Controller::Impl::dense_normal_to(int kind, int index, double* a) const {
+  // a' x(t+1) with x(t+1) = x0 + T sum_s Lhat(t,s) u_s: the coefficients (T Lhat(t,s)) a.
+  auto position_row = [&](int t, const Eigen::Vector3d& v) {
+    const double* tl = &t_lhat[static_cast<size_t>(t) * hu];
+    for (int sidx = 0; sidx < hu; ++sidx) {
+      a[3 * sidx] = tl[sidx] * v.x();
+      a[3 * sidx + 1] = tl[sidx] * v.y();
+      a[3 * sidx + 2] = tl[sidx] * v.z();
+    }
+  };
   switch (kind) {
     case 0: {
       const StepRow& row = rows[index];
-      for (int sidx = 0; sidx < hu; ++sidx) a.segment<3>(3 * sidx) = (T * hz.lhat(row.t, sidx)) * row.a;
+      position_row(row.t, row.a);
       return row.b - row.a.dot(x0_cache);
     }
     case 1:
-      a = Aexp.row(index).transpose();
+      for (int j = 0; j < n; ++j) a[j] = Aexp(index, j);
       return bexp(index);
     case 3: {
       const RateRow& row = rate[index];
-      a(row.var) = row.sign;
-      if (row.prev >= 0) a(row.prev) = -row.sign;
+      std::fill(a, a + n, 0.0);
+      a[row.var] = row.sign;
+      if (row.prev >= 0) a[row.prev] = -row.sign;
       return row.b + (row.prev >= 0 ? 0.0 : row.sign * u_prev(row.axis));
     }
     default: {
       const ConnBlock& b = conn[index / kNormals];
       const Eigen::Vector3d& nk = normals().n[index % kNormals];
       const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
-      for (int sidx = 0; sidx < hu; ++sidx) a.segment<3>(3 * sidx) = (T * hz.lhat(b.t, sidx)) * nk;
+      position_row(b.t, nk);
       return h + nk.dot(b.center) - nk.dot(x0_cache);
     }
   }
 }
 
 void Controller::Impl::write_row(int r, int kind, int index) {
-  Aq.row(r).tail(Aq.cols() - n).setZero();
-  bq(r) = dense_normal(kind, index, row_scratch);
-  Aq.row(r).head(n) = row_scratch.transpose();
+  double* row_out = &Aq(r, 0);  // row-major: the row is contiguous
+  std::fill(row_out + n, row_out + Aq.cols(), 0.0);  // slack columns
+  bq(r) = dense_normal_to(kind, index, row_out);
 }
 
 // Input-rate rows (issue 5): a_min T <= u(k+s) - u(k+s-1) <= a_max T per axis, s = 0..Hu-1, as
