@@ -410,7 +410,7 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   cell_b.assign(cap.others + s.max_obstacles + 8, 0.0);
   conn.resize(cap.conn_blocks);
   Aexp = Eigen::MatrixXd::Zero(cap.explicit_rows, n);
-  Gsoft = Eigen::MatrixXd::Zero(n, cap.explicit_rows);
+  Gsoft = Eigen::MatrixXd::Zero(n, cap.others + s.max_obstacles + cap.links);  // one per pair, hard rows or not
   bexp = Eigen::VectorXd::Zero(cap.explicit_rows);
   exp_group.assign(cap.explicit_rows, 0);
   step_in.assign(cap.step_rows, 0);

@@ -460,6 +460,72 @@ TEST(Controller, FastPathEqualsThePlainPathOnTheRelaxedBenchmarkSteps) {
   }
 }
 
+TEST(Controller, SoftTermsAreTheSameWithOrWithoutHardRows) {
+  // The Hessian and gradient of the QP do not depend on whether hard rows exist: the paper
+  // formulation's averaged soft terms (accumulated over pairs, added at once) must be the same
+  // with constraints soft and both, for collision and connectivity. Compared with the literal
+  // per-pair terms::add_averaged_soft on the dumped QP of a single step.
+  for (ConstraintMode hard_too : {ConstraintMode::kSoft, ConstraintMode::kBoth}) {
+    ControllerSettings s;
+    s.apply_formulation_defaults(Formulation::kPaper);
+    s.collision.constraints = hard_too;
+    s.connectivity.constraints = hard_too;
+    s.connectivity.max_distance = 1.5;
+    s.deadlock.enabled = false;
+    FormationData f;
+    f.id = 0;
+    f.neighbours.push_back({1, Eigen::Vector3d(1, 0, 0)});
+    f.neighbours.push_back({2, Eigen::Vector3d(0, 1, 0)});
+    Controller c(s, f);
+    Capture cap;
+    c.set_qp_sink(&cap);
+    std::vector<AgentMessage> msgs(2);
+    msgs[0].id = 1;
+    msgs[0].position = Eigen::Vector3d(0.7, 0.1, 1.0);  // inside D + soft range: collision term on
+    msgs[1].id = 2;
+    msgs[1].position = Eigen::Vector3d(-0.2, 1.3, 1.2);  // near E: connectivity term on
+    std::vector<Obstacle> obs{Obstacle::cylinder(Eigen::Vector2d(0.3, -0.6), 0.1)};
+    StepInput in;
+    in.position = Eigen::Vector3d(0, 0, 1);
+    in.messages = msgs;
+    in.obstacles = obs;
+    c.step(in);
+    ASSERT_GE(cap.count, 1);
+    // Literal: H and f without soft terms from a controller with both off, then each pair added.
+    ControllerSettings none = s;
+    none.collision.constraints = ConstraintMode::kNone;
+    none.connectivity.constraints = ConstraintMode::kNone;
+    Controller c0(none, f);
+    Capture cap0;
+    c0.set_qp_sink(&cap0);
+    c0.step(in);
+    Eigen::MatrixXd H = cap0.H;
+    Eigen::VectorXd fv = cap0.f, grad(H.rows());
+    const terms::Horizon h(s.prediction_horizon, s.control_horizon, s.period);
+    const Eigen::Vector3d xy(1, 1, 0), full(1, 1, 1);
+    const double D = s.collision.safety_distance, E = s.connectivity.max_distance;
+    const double eps = std::min(0.1 * D, 0.5 * s.collision.soft_range);
+    const double eps_con = std::min(0.1 * D, 0.5 * s.connectivity.soft_range);
+    Eigen::Matrix3Xd e0(3, s.prediction_horizon);
+    for (const auto& m : msgs) {  // Eq. 13 with no plan yet: the neighbour is static
+      for (int t = 0; t < s.prediction_horizon; ++t) e0.col(t) = xy.cwiseProduct(in.position - m.position);
+      terms::add_averaged_soft(h, terms::Limit::kCollision, e0, xy, D, s.collision.gain, s.collision.soft_range, eps, H, fv, grad);
+    }
+    const Eigen::Vector3d c0pt = nearest_point(obs[0], in.position, true);
+    for (int t = 0; t < s.prediction_horizon; ++t) e0.col(t) = xy.cwiseProduct(in.position - c0pt);
+    terms::add_averaged_soft(h, terms::Limit::kCollision, e0, xy, D, s.collision.gain, s.collision.soft_range, eps, H, fv, grad);
+    for (const auto& m : msgs) {
+      for (int t = 0; t < s.prediction_horizon; ++t) e0.col(t) = in.position - m.position;
+      terms::add_averaged_soft(h, terms::Limit::kConnectivity, e0, full, E, s.connectivity.gain, s.connectivity.soft_range, eps_con, H, fv, grad);
+    }
+    const int n = static_cast<int>(H.rows());
+    EXPECT_LT((cap.H.topLeftCorner(n, n) - H).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + H.cwiseAbs().maxCoeff()))
+        << to_string(hard_too);
+    EXPECT_LT((cap.f.head(n) - fv).cwiseAbs().maxCoeff(), 1e-9 * (1.0 + fv.cwiseAbs().maxCoeff())) << to_string(hard_too);
+    EXPECT_GT((H - cap0.H).norm(), 1e-3) << "the soft terms must be active here";
+  }
+}
+
 TEST(Controller, TheWorkspaceHoldsAtEveryPredictedStepOfTheBenchmarkWorkload) {
   // The workspace rows are never relaxed: from inside the box every predicted position of every
   // step, relaxed ones included, lies in the box (the relaxed QP used to trade the box for
