@@ -237,6 +237,9 @@ struct Controller::Impl {
   Eigen::VectorXd Ulin, Ulin_cur, U, Uunc, f, lb, ub, grad, fq, lbq, ubq, xq;
   Eigen::MatrixXd H, Hq;
   Eigen::LLT<Eigen::MatrixXd> llt;
+  bool h_soft = false;      //!< a soft term was added to H this step
+  bool llt_plain = false;   //!< llt holds the factor of the soft-term-free H of llt_kc
+  double llt_kc = 0.0;
   std::vector<StepRow> rows;
   int n_rows = 0;
   std::vector<ConnBlock> conn;
@@ -703,6 +706,7 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
   }
 
   if (any_per_step_soft) {
+    h_soft = true;
     hz.add_kron_blocks(M, 1.0, H, suffix);
     hz.transpose_apply(q, f, 1.0, true);
   }
@@ -710,6 +714,7 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
   // rank-k update and one pass for the Kronecker part, on the lower triangle, then mirrored
   // (per pair, 7 full rank-one updates and 7 passes cost 0.8 us more at Hp 15).
   if (n_soft > 0 || pp_soft.any()) {
+    h_soft = true;
     for (int j = 0; j < n; ++j)
       for (int k = 0; k < n_soft; ++k) H.col(j).tail(n - j) += Gsoft(j, k) * Gsoft.col(k).tail(n - j);
     if (pp_soft.any())
@@ -732,6 +737,7 @@ void Controller::Impl::add_averaged_rows(terms::Limit kind, int group, const Eig
     // Eq. 26-28 / 30-32 convexified (terms::add_averaged_soft), its Hessian terms accumulated:
     // rank-one parts as columns of Gsoft, Kronecker parts as per-axis coefficients, added to H
     // once for all pairs at the end of build_rows_and_soft.
+    h_soft = true;
     const terms::QuadraticModel qm = terms::averaged_soft_model(hz, kind, e0, limit, gain, range, eps, grad);
     if (qm.active) {
       f += qm.potential.d1 * grad;  // Eq. 27 / 31
@@ -773,7 +779,6 @@ double Controller::Impl::dense_normal(int kind, int index, Eigen::Ref<Eigen::Vec
   a.setZero();
   switch (kind) {
     case 0: {
-      // a' (x0 + T sum_s Lhat(t,s) u_s) <= b.
       const StepRow& row = rows[index];
       for (int sidx = 0; sidx < hu; ++sidx) a.segment<3>(3 * sidx) = (T * hz.lhat(row.t, sidx)) * row.a;
       return row.b - row.a.dot(x0_cache);
@@ -1689,10 +1694,18 @@ const StepOutput& Controller::step(const StepInput& in) {
     for (int t = 0; t < hp; ++t) m.scratch3.col(t) = m.weight_mask(t) * m.w.col(t);
     m.hz.transpose_apply(m.scratch3, m.f, 2.0 * lambda * alpha, false);
 
+    m.h_soft = false;
     m.build_rows_and_soft(in, x0);
 
-    // Unconstrained optimum (A.12 when there is no soft term) by Cholesky.
-    m.llt.compute(m.H);
+    // Unconstrained optimum (A.12 when there is no soft term) by Cholesky. Without a soft term
+    // H is a pure function of kc (G, T and gamma are constant): when kc is the one of the last
+    // factorisation, which had no soft term either, H is bit for bit that matrix and its factor
+    // is kept (hard-constraint runs and quadcopters far from everyone: most steps).
+    if (!(m.llt_plain && !m.h_soft && kc == m.llt_kc)) {
+      m.llt.compute(m.H);
+      m.llt_plain = !m.h_soft && m.llt.info() == Eigen::Success;
+      m.llt_kc = kc;
+    }
     if (m.llt.info() == Eigen::Success && m.f.allFinite()) {
       m.Uunc = -m.f;
       m.llt.solveInPlace(m.Uunc);
