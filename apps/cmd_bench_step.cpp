@@ -5,7 +5,8 @@
 // same size in the same run. Prints median and p99 [us]; --json writes
 // {"step_us": {"5": {"median":..,"p99":..}, ...}, "paper_step_us": {...}, "llt_us": {...}}, and
 // "paper_feasible_step_us": the paper formulation on the same crossing without the workspace box
-// and with E = 4.5 (its QPs stay feasible there; the main workload's paper steps are relaxed).
+// and with E = 4.5 (its QPs stay feasible at Hp 5 and 15; on the main workload 18 of 200 paper
+// steps are relaxed at Hp 15, every one at Hp 25).
 #include "args.hpp"
 #include "commands.hpp"
 
