@@ -234,6 +234,7 @@ struct Controller::Impl {
   std::vector<Other> others;
   int n_others = 0;
   Eigen::Matrix3Xd sumZ, w, Xlin, Xlin_cur, X, q, M, suffix, e0, scratch3;
+  Eigen::Matrix3Xd ws_path;  //!< (3 x Hp) positions of the workspace rows' feasible sequence
   Eigen::VectorXd Ulin, Ulin_cur, U, Uunc, f, lb, ub, grad, fq, lbq, ubq, xq;
   Eigen::MatrixXd H, Hq;
   Eigen::LLT<Eigen::MatrixXd> llt;
@@ -377,6 +378,7 @@ struct Controller::Impl {
   Eigen::Matrix3Xd X_keep;
   void assign_all_slots();
   bool prepare_solver(int nq);
+  ActiveMemory& begin_memory(bool relaxed);
   void remember_active(bool relaxed);
   void propose_guess(bool relaxed);
   int map_entry(const MemoryEntry& e, int shift, bool relaxed);
@@ -400,7 +402,7 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   for (auto& o : others) o.Y = Eigen::Matrix3Xd::Zero(3, hp);
   sumZ = w = Xlin = Xlin_cur = X = q = Eigen::Matrix3Xd::Zero(3, hp);
   M = suffix = Eigen::Matrix3Xd::Zero(3, 3 * hp);
-  e0 = scratch3 = Eigen::Matrix3Xd::Zero(3, hp);
+  e0 = scratch3 = ws_path = Eigen::Matrix3Xd::Zero(3, hp);
   Ulin = Ulin_cur = U = Uunc = f = lb = ub = grad = Eigen::VectorXd::Zero(n);
   for (int k = 0; k < hu; ++k) {
     lb.segment<3>(3 * k) = s.velocity_min;  // A.16-A.17 as box bounds
@@ -691,20 +693,33 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
   }
 
   // Workspace box (Sec. 4.3) on every predicted position: hard rows, never relaxed (no slack in
-  // the relaxed QP). Each bound is widened to what is reachable within the velocity box: x(k+t+1)
-  // can get no lower than x0 + T (t+1) vmin (sum_s Lhat(t, s) = t + 1), so the upper row is
-  // x(k+t+1) <= max(max, x0 + T (t+1) vmin + kReachMargin), and alike for the lower one. From
-  // inside the box the rows are the box itself (u = 0 holds them); from outside they demand the
-  // fastest way back. Either way an input holding every workspace row exists within the velocity
-  // box, so the relaxed QP is always feasible and a wall is never traded for a slack of the
-  // collision or connectivity rows (the paper formulation's closed loop used to leave the box so,
-  // docs/controller.md "Workspace box").
+  // the relaxed QP), so that a wall is never traded for a slack of the collision or connectivity
+  // rows (the paper formulation's closed loop used to leave the box so, docs/controller.md
+  // "Workspace box"). Each bound is widened around one input sequence that the velocity box
+  // allows, per axis: towards the box at full speed, stopping on its face, the last free input
+  // (held to Hp, Eq. A.3) chosen so that the held steps end on the face. Inside the box that
+  // sequence is u = 0 and the rows are the box itself; outside they demand the way back; and the
+  // sequence holds every workspace row, so these rows never make the plain or relaxed QP
+  // infeasible, however far outside x0 is and however long the held tail.
   if (s.workspace.enabled) {
+    for (int a = 0; a < 3; ++a) {
+      const double lo_box = s.workspace.min(a), hi_box = s.workspace.max(a);
+      double p = x0(a), u = 0.0;
+      for (int t = 0; t < hp; ++t) {
+        if (t < hu) {
+          const int held = t == hu - 1 ? hp - hu + 1 : 1;  // steps this input is applied for
+          const double target = std::clamp(p, lo_box, hi_box);
+          u = std::clamp((target - p) / (T * held), s.velocity_min(a), s.velocity_max(a));
+        }
+        p += T * u;
+        ws_path(a, t) = p;
+      }
+    }
     for (int t = 0; t < hp; ++t)
       for (int a = 0; a < 3; ++a) {
-        const double reach = T * (t + 1);
-        const double hi = std::max(s.workspace.max(a), x0(a) + reach * s.velocity_min(a) + kReachMargin);
-        const double lo = std::min(s.workspace.min(a), x0(a) + reach * s.velocity_max(a) - kReachMargin);
+        const double p = ws_path(a, t);
+        const double hi = p > s.workspace.max(a) ? p + kReachMargin : s.workspace.max(a);
+        const double lo = p < s.workspace.min(a) ? p - kReachMargin : s.workspace.min(a);
         add_row(t, workspace_group, Eigen::Vector3d::Unit(a), hi);
         add_row(t, workspace_group, -Eigen::Vector3d::Unit(a), -lo);
       }
@@ -937,13 +952,19 @@ bool Controller::Impl::prepare_solver(int nq) {
 
 // Records the active set of the solution used this step, in terms of rows and variables that
 // can be found again in a later step (issue 4: warm start from the previous active set).
+// A fresh memory slot for this step's final active set (entries to be filled by the caller).
+ActiveMemory& Controller::Impl::begin_memory(bool relaxed) {
+  ActiveMemory& slot = memory_slot(relaxed);
+  slot.valid = true;
+  slot.relaxed = relaxed;
+  slot.age = 0;
+  slot.unconstrained = Uunc;
+  slot.entries.clear();
+  return slot;
+}
+
 void Controller::Impl::remember_active(bool relaxed) {
-  ActiveMemory* slot = &memory_slot(relaxed);
-  slot->valid = true;
-  slot->relaxed = relaxed;
-  slot->age = 0;
-  slot->unconstrained = Uunc;
-  slot->entries.clear();
+  ActiveMemory* slot = &begin_memory(relaxed);
   for (const qp::ActiveConstraint& c : solver.active_set()) {
     if (slot->entries.size() == slot->entries.capacity()) break;
     MemoryEntry e;
@@ -1344,7 +1365,8 @@ bool Controller::Impl::certify_by_cells() {
       }
     }
     if (!usable) continue;
-    if (zlo > zhi) return true;  // only axis-aligned z rows: certify_infeasible's case, kept for completeness
+    const double z_tol = kCertifyMargin * (1.0 + std::abs(x0_cache.z()) + reach * (vmax.z() - vmin.z()));
+    if (zlo - z_tol > zhi + z_tol) return true;  // only axis-aligned z rows: certify_infeasible's case, kept for completeness
     // Box edges (the bounds are met by the solver to its tolerance: loosened too).
     const double box_tol = kCertifyMargin * (1.0 + x0_cache.head<2>().cwiseAbs().maxCoeff() + reach * (vmax - vmin).head<2>().maxCoeff());
     cell_a[k] = Eigen::Vector2d(1.0, 0.0), cell_b[k++] = hi.x() + box_tol;
@@ -1365,7 +1387,10 @@ bool Controller::Impl::certify_by_cells() {
                                 (cell_a[i].x() * cell_b[j] - cell_a[j].x() * cell_b[i]) / det);
         bool inside = true;
         for (int c = 0; c < k && inside; ++c)
-          inside = cell_a[c].dot(v) <= cell_b[c] + 1e-12 * (1.0 + std::abs(cell_b[c]) + cell_a[c].norm() * v.norm());
+          // Generous (a vertex of two rows at |det| near the 1e-6 cut-off carries rounding up to
+          // ~eps / 1e-6 relative): a wrongly "inside" vertex only costs the certificate, a wrongly
+          // "outside" one could certify a nonempty cell; still far below the kCertifyMargin loosening.
+          inside = cell_a[c].dot(v) <= cell_b[c] + 1e-9 * (1.0 + std::abs(cell_b[c]) + cell_a[c].norm() * v.norm());
         nonempty = inside;
       }
     if (!nonempty && !unsure) return true;
@@ -1401,8 +1426,9 @@ bool Controller::Impl::recently_relaxed() const {
 // outside W satisfied (primal; stationarity and complementarity hold by construction). Rounds:
 // negative multipliers leave W, violated bounds and rows join it (kGuessRounds at most). Strict
 // tolerances (1e-10 on rows and bounds, 1e-9 relative on multipliers), tighter than the solver's
-// acceptance, so the answer is the plain path's to rounding. False (nothing changed but X) if
-// no remembered set, dependent normals, or no convergence within the rounds: the solver decides.
+// acceptance, so the answer is the plain path's to rounding. False if no remembered set,
+// dependent normals, or no convergence within the rounds: the solver decides (only U and X have
+// changed then, and every later path overwrites them).
 bool Controller::Impl::solve_remembered_plain(int& iterations) {
   constexpr int kGuessRounds = 8;
   constexpr double kPrimalTol = 1e-10;
@@ -1519,12 +1545,7 @@ bool Controller::Impl::solve_remembered_plain(int& iterations) {
     if (!changed) {
       iterations += changes;
       // Remember this set for the next step (as remember_active does for the solver's).
-      ActiveMemory* slot = &memory_slot(false);
-      slot->valid = true;
-      slot->relaxed = false;
-      slot->age = 0;
-      slot->unconstrained = Uunc;
-      slot->entries.clear();
+      ActiveMemory* slot = &begin_memory(false);
       for (const GuessMember& g : gmem) {
         if (slot->entries.size() == slot->entries.capacity()) break;
         MemoryEntry e;

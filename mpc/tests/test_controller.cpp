@@ -603,6 +603,49 @@ TEST(Controller, OutsideTheWorkspaceItFliesBackAtFullSpeed) {
   }
 }
 
+TEST(Controller, FarOutsideTheWorkspaceALongHeldTailStaysFeasible) {
+  // Farther out than the free inputs can cover ((Hu - 1) T |vmin| = 2.7 m at Hu 10) with Hp 25:
+  // full speed back through the held tail would cross the whole box and leave it on the other
+  // side, so rows widened by the full-speed reach alone are infeasible (every step a fallback,
+  // the quadcopter stuck outside). The rows widened around a sequence that ends on the face stay
+  // feasible: every step optimal, back at vmin, inside once the distance is covered, then inside.
+  for (auto form : {Formulation::kPaper, Formulation::kRobust}) {
+    for (double out_by : {3.5, 5.0}) {
+      ControllerSettings s;
+      s.apply_formulation_defaults(form);
+      s.prediction_horizon = 25;
+      s.control_horizon = 10;
+      s.collision.constraints = ConstraintMode::kNone;
+      s.connectivity.constraints = ConstraintMode::kNone;
+      s.deadlock.enabled = false;
+      s.reference = ReferenceKind::kPredefined;
+      s.workspace.enabled = true;
+      s.workspace.min = Eigen::Vector3d(-0.5, -0.5, 0.0);
+      s.workspace.max = Eigen::Vector3d(2.5, 2.5, 3.0);
+      for (bool fast : {true, false}) {
+        s.fast_path = fast;
+        FormationData f;
+        f.id = 0;
+        f.predefined_reference.assign(100, Eigen::Vector3d(5.0, 1.0, 1.0));
+        Controller c(s, f);
+        StepInput in;
+        in.position = Eigen::Vector3d(2.5 + out_by, 1.0, 1.0);
+        const int back = static_cast<int>(std::ceil(out_by / (s.period * -s.velocity_min.x()) - 1e-9));
+        for (int k = 0; k < back + 10; ++k) {
+          in.time = k * s.period;
+          const StepOutput& out = c.step(in);
+          ASSERT_EQ(out.status, StepStatus::kOptimal) << to_string(form) << " " << out_by << " m out, k " << k;
+          in.position += s.period * out.command;
+          if (k + 1 >= back) {
+            EXPECT_LE(in.position.x(), 2.5 + 1e-6) << to_string(form) << " " << out_by << " m out, k " << k;
+          }
+          EXPECT_GE(in.position.x(), 2.5 - 1e-6) << "the reference is outside: pressed on the face, never through it";
+        }
+      }
+    }
+  }
+}
+
 TEST(Validation, BadSettingsNameTheFieldAndValue) {
   auto expect_bad = [](auto mutate, const std::string& field) {
     ControllerSettings s;

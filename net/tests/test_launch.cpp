@@ -132,7 +132,9 @@ double expect_equal_to_simulator(const LaunchRun& r, const sim::Trajectory& t, i
   double worst = 0.0;
   for (int k = 0; k < t.records(); ++k)
     for (int i = 0; i < n; ++i) {
-      const double d = (r.x[static_cast<size_t>(k)][static_cast<size_t>(i)] - t.x(k, i)).cwiseAbs().maxCoeff();
+      const Eigen::Vector3d& got = r.x[static_cast<size_t>(k)][static_cast<size_t>(i)];
+      // maxCoeff() may skip a NaN (Eigen's default NaN handling): finiteness is checked apart.
+      const double d = got.allFinite() ? (got - t.x(k, i)).cwiseAbs().maxCoeff() : std::numeric_limits<double>::quiet_NaN();
       if (!(d <= 1e-9)) {
         ADD_FAILURE() << "step " << k << " agent " << i << ": " << d << " m from the simulator";
         return d;

@@ -29,6 +29,8 @@ void* __libc_malloc(std::size_t);
 void* __libc_calloc(std::size_t, std::size_t);
 void* __libc_realloc(void*, std::size_t);
 void* __libc_memalign(std::size_t, std::size_t);
+void* __libc_valloc(std::size_t);
+void* __libc_pvalloc(std::size_t);
 
 void* malloc(std::size_t n) noexcept {
   note();
@@ -49,6 +51,14 @@ void* aligned_alloc(std::size_t alignment, std::size_t n) noexcept {
 void* memalign(std::size_t alignment, std::size_t n) noexcept {
   note();
   return __libc_memalign(alignment, n);
+}
+void* valloc(std::size_t n) noexcept {
+  note();
+  return __libc_valloc(n);
+}
+void* pvalloc(std::size_t n) noexcept {
+  note();
+  return __libc_pvalloc(n);
 }
 int posix_memalign(void** out, std::size_t alignment, std::size_t n) noexcept {
   note();

@@ -3,11 +3,11 @@
 // tests of every component (STYLE.md 1; issue 4 section 4).
 //
 // Linking fmpc::heap_count interposes the C allocator (malloc, calloc, realloc, aligned_alloc,
-// posix_memalign, memalign) in the executable, so every heap allocation is seen, whoever asks
-// and from whichever thread: C++ operator new (libstdc++ implements it with malloc), Eigen's
-// dynamic matrices (Eigen calls std::malloc directly, which a replaced operator new would miss),
-// MuJoCo, the standard library. Counting is always on; take differences around the code under
-// test.
+// posix_memalign, memalign, valloc, pvalloc) in the executable, so every heap allocation is
+// seen, whoever asks and from whichever thread: C++ operator new (libstdc++ implements it with
+// malloc), Eigen's dynamic matrices (Eigen calls std::malloc directly, which a replaced operator
+// new would miss), MuJoCo, the standard library. Counting is always on; take differences around
+// the code under test.
 
 namespace fmpc::testing {
 
@@ -15,7 +15,8 @@ namespace fmpc::testing {
 long heap_allocations();
 
 /// False where the allocator cannot be interposed (AddressSanitizer builds, which bring their
-/// own): tests then skip instead of passing vacuously.
+/// own): tests then skip instead of passing vacuously. (A thread or memory sanitizer preset
+/// would need the same exclusion; none exists.)
 bool heap_allocations_counted();
 
 }  // namespace fmpc::testing
