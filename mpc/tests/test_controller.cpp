@@ -558,27 +558,38 @@ TEST(Controller, TheWorkspaceHoldsAtEveryPredictedStepOfTheBenchmarkWorkload) {
   }
 }
 
+// One quadcopter, only the workspace box [-0.5, 2.5]^2 x [0, 3] and the velocity bounds.
+ControllerSettings box_only_settings(Formulation form) {
+  ControllerSettings s;
+  s.apply_formulation_defaults(form);
+  s.collision.constraints = ConstraintMode::kNone;
+  s.connectivity.constraints = ConstraintMode::kNone;
+  s.deadlock.enabled = false;
+  s.reference = ReferenceKind::kPredefined;
+  s.workspace.enabled = true;
+  s.workspace.min = Eigen::Vector3d(-0.5, -0.5, 0.0);
+  s.workspace.max = Eigen::Vector3d(2.5, 2.5, 3.0);
+  return s;
+}
+
+// A predefined reference beyond the box's x = 2.5 face: the quadcopter is pressed on it.
+FormationData reference_beyond_the_face() {
+  FormationData f;
+  f.id = 0;
+  f.predefined_reference.assign(100, Eigen::Vector3d(5.0, 1.0, 1.0));
+  return f;
+}
+
 TEST(Controller, OutsideTheWorkspaceItFliesBackAtFullSpeed) {
   // Starting 0.61 m beyond the box's x = 2.5 face with a reference further out: the widened rows
-  // x(k+t+1) <= max(2.5, x0 + T (t+1) vmin) leave exactly one feasible x-motion, back at
+  // (x(k+t+1) <= max(2.5, x0 + T (t+1) vmin) here) leave exactly one feasible x-motion, back at
   // vmin = -3 m/s until inside; the QP is feasible (status optimal, not relaxed) and once inside
   // the quadcopter stays inside, pressed on the face.
   for (auto form : {Formulation::kPaper, Formulation::kRobust}) {
-    ControllerSettings s;
-    s.apply_formulation_defaults(form);
-    s.collision.constraints = ConstraintMode::kNone;
-    s.connectivity.constraints = ConstraintMode::kNone;
-    s.deadlock.enabled = false;
-    s.reference = ReferenceKind::kPredefined;
-    s.workspace.enabled = true;
-    s.workspace.min = Eigen::Vector3d(-0.5, -0.5, 0.0);
-    s.workspace.max = Eigen::Vector3d(2.5, 2.5, 3.0);
+    ControllerSettings s = box_only_settings(form);
     for (bool fast : {true, false}) {
       s.fast_path = fast;
-      FormationData f;
-      f.id = 0;
-      f.predefined_reference.assign(100, Eigen::Vector3d(5.0, 1.0, 1.0));
-      Controller c(s, f);
+      Controller c(s, reference_beyond_the_face());
       StepInput in;
       in.position = Eigen::Vector3d(3.11, 1.0, 1.0);
       for (int k = 0; k < 20; ++k) {
@@ -611,23 +622,12 @@ TEST(Controller, FarOutsideTheWorkspaceALongHeldTailStaysFeasible) {
   // feasible: every step optimal, back at vmin, inside once the distance is covered, then inside.
   for (auto form : {Formulation::kPaper, Formulation::kRobust}) {
     for (double out_by : {3.5, 5.0}) {
-      ControllerSettings s;
-      s.apply_formulation_defaults(form);
+      ControllerSettings s = box_only_settings(form);
       s.prediction_horizon = 25;
       s.control_horizon = 10;
-      s.collision.constraints = ConstraintMode::kNone;
-      s.connectivity.constraints = ConstraintMode::kNone;
-      s.deadlock.enabled = false;
-      s.reference = ReferenceKind::kPredefined;
-      s.workspace.enabled = true;
-      s.workspace.min = Eigen::Vector3d(-0.5, -0.5, 0.0);
-      s.workspace.max = Eigen::Vector3d(2.5, 2.5, 3.0);
       for (bool fast : {true, false}) {
         s.fast_path = fast;
-        FormationData f;
-        f.id = 0;
-        f.predefined_reference.assign(100, Eigen::Vector3d(5.0, 1.0, 1.0));
-        Controller c(s, f);
+        Controller c(s, reference_beyond_the_face());
         StepInput in;
         in.position = Eigen::Vector3d(2.5 + out_by, 1.0, 1.0);
         const int back = static_cast<int>(std::ceil(out_by / (s.period * -s.velocity_min.x()) - 1e-9));
