@@ -7,6 +7,7 @@
 // Voronoi cells, inscribed connectivity polytopes; workspace box) -> unconstrained optimum (A.12)
 // and, if it violates a bound or a row, the QP on the screened rows -> relaxed QP -> fallback.
 #include <fmpc/mpc/controller.hpp>
+#include <fmpc/mpc/polygon.hpp>
 #include <fmpc/mpc/terms.hpp>
 #include <fmpc/qp/solver.hpp>
 
@@ -1373,27 +1374,8 @@ bool Controller::Impl::certify_by_cells() {
     cell_a[k] = Eigen::Vector2d(-1.0, 0.0), cell_b[k++] = -lo.x() + box_tol;
     cell_a[k] = Eigen::Vector2d(0.0, 1.0), cell_b[k++] = hi.y() + box_tol;
     cell_a[k] = Eigen::Vector2d(0.0, -1.0), cell_b[k++] = -lo.y() + box_tol;
-    bool nonempty = false, unsure = false;
-    for (int i = 0; i < k && !nonempty && !unsure; ++i)
-      for (int j = i + 1; j < k && !nonempty; ++j) {
-        const double det = cell_a[i].x() * cell_a[j].y() - cell_a[i].y() * cell_a[j].x();
-        const double scale = cell_a[i].norm() * cell_a[j].norm();
-        if (det == 0.0) continue;  // parallel: no common vertex
-        if (std::abs(det) < 1e-6 * scale) {
-          unsure = true;  // nearly parallel: the vertex is ill-conditioned, no certificate at t
-          break;
-        }
-        const Eigen::Vector2d v((cell_b[i] * cell_a[j].y() - cell_b[j] * cell_a[i].y()) / det,
-                                (cell_a[i].x() * cell_b[j] - cell_a[j].x() * cell_b[i]) / det);
-        bool inside = true;
-        for (int c = 0; c < k && inside; ++c)
-          // Generous (a vertex of two rows at |det| near the 1e-6 cut-off carries rounding up to
-          // ~eps / 1e-6 relative): a wrongly "inside" vertex only costs the certificate, a wrongly
-          // "outside" one could certify a nonempty cell; still far below the kCertifyMargin loosening.
-          inside = cell_a[c].dot(v) <= cell_b[c] + 1e-9 * (1.0 + std::abs(cell_b[c]) + cell_a[c].norm() * v.norm());
-        nonempty = inside;
-      }
-    if (!nonempty && !unsure) return true;
+    const auto n_edges = static_cast<std::size_t>(k);
+    if (polygon_verdict({cell_a.data(), n_edges}, {cell_b.data(), n_edges}) == PolygonVerdict::kEmpty) return true;
   }
   return false;
 }
