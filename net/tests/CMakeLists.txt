@@ -16,12 +16,13 @@ if(TARGET fmpc_sim)
   gtest_discover_tests(net_launch_test DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 150 LABELS net)
 endif()
 
-# The agent's steady-state loop allocates nothing: its own executable, where alloc_hooks.c
-# interposes the malloc family (C, without our C++ warning flags) and operator new is replaced.
+# The agent's steady-state loop allocates nothing: its own executable, where fmpc::heap_count
+# interposes the malloc family, alloc_hooks.c (C, without our C++ warning flags) attributes each
+# call, and operator new is replaced.
 if(TARGET fmpc_sim)
   add_library(fmpc_net_alloc_hooks STATIC alloc_hooks.c)
   add_executable(net_alloc_test test_alloc.cpp)
-  target_link_libraries(net_alloc_test PRIVATE fmpc_net_alloc_hooks fmpc::net fmpc::sim GTest::gtest GTest::gtest_main
+  target_link_libraries(net_alloc_test PRIVATE fmpc_net_alloc_hooks fmpc::heap_count fmpc::net fmpc::sim GTest::gtest GTest::gtest_main
                                                fmpc_warnings ${CMAKE_DL_LIBS})
   target_compile_definitions(net_alloc_test PRIVATE FMPC_EXECUTABLE="$<TARGET_FILE:fmpc>")
   target_compile_options(net_alloc_test PRIVATE -Wno-mismatched-new-delete)  # operator new over malloc, delete over free

@@ -1,7 +1,7 @@
-/* Heap allocation counters for net_alloc_test (test_alloc.cpp): malloc, calloc, realloc and the
- * aligned allocators are interposed here (a definition in the executable wins over glibc's for
- * every shared library, libddsc included) and forwarded to glibc's __libc_* entry points. Each
- * call is classified by the thread (the agent's control loop, flagged by the test, or any other
+/* Heap allocation counters for net_alloc_test (test_alloc.cpp). The malloc family is interposed
+ * by fmpc::heap_count (testing/: a definition in the executable wins over glibc's for every shared
+ * library, libddsc included), which hands each call's caller to fmpc_alloc_note. Each call is
+ * classified by the thread (the agent's control loop, flagged by the test, or any other
  * thread, Cyclone's receive and event threads among them) and by its caller's code: Cyclone
  * (libddsc), our executable (our code, Eigen and the other inlined templates) or anything else
  * (libc, libstdc++). C++ operator new is counted apart (test_alloc.cpp; Cyclone is C). */
@@ -14,8 +14,6 @@
 #include <string.h>
 
 extern void* __libc_malloc(size_t);
-extern void* __libc_calloc(size_t, size_t);
-extern void* __libc_realloc(void*, size_t);
 extern void* __libc_memalign(size_t, size_t);
 
 static __thread int g_loop_thread;
@@ -38,7 +36,7 @@ static int in_ranges(unsigned long a, const void* ranges, int n) {
   return 0;
 }
 
-static void note(const void* caller) {
+void fmpc_alloc_note(const void* caller) {
   if (!g_window && !g_loop_thread) return;
   const unsigned long a = (unsigned long)caller;
   const int who = in_ranges(a, g_ddsc, g_n_ddsc) ? FMPC_ALLOC_CYCLONE : in_ranges(a, g_exe, g_n_exe) ? FMPC_ALLOC_OURS : FMPC_ALLOC_OTHER;
@@ -49,34 +47,6 @@ static void note(const void* caller) {
     const int n = __atomic_fetch_add(&g_n_culprits, 1, __ATOMIC_RELAXED);
     if (n < 16) g_culprits[n] = a - g_exe_base;
   }
-}
-
-void* malloc(size_t n) {
-  note(__builtin_return_address(0));
-  return __libc_malloc(n);
-}
-void* calloc(size_t a, size_t b) {
-  note(__builtin_return_address(0));
-  return __libc_calloc(a, b);
-}
-void* realloc(void* p, size_t n) {
-  note(__builtin_return_address(0));
-  return __libc_realloc(p, n);
-}
-void* memalign(size_t a, size_t n) {
-  note(__builtin_return_address(0));
-  return __libc_memalign(a, n);
-}
-void* aligned_alloc(size_t a, size_t n) {
-  note(__builtin_return_address(0));
-  return __libc_memalign(a, n);
-}
-int posix_memalign(void** out, size_t a, size_t n) {
-  note(__builtin_return_address(0));
-  void* p = __libc_memalign(a, n);
-  if (!p) return ENOMEM;
-  *out = p;
-  return 0;
 }
 
 void* fmpc_alloc_raw(size_t n) { return __libc_malloc(n); }

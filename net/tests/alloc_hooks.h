@@ -10,6 +10,8 @@ extern "C" {
 enum { FMPC_ALLOC_LOOP_THREAD = 0, FMPC_ALLOC_OTHER_THREADS = 1 };
 enum { FMPC_ALLOC_OURS = 0, FMPC_ALLOC_CYCLONE = 1, FMPC_ALLOC_OTHER = 2 };
 
+/* One allocation, asked for by the code at `caller` (fmpc::testing::set_heap_observer). */
+void fmpc_alloc_note(const void* caller);
 /* Finds the code ranges of the executable and of libddsc; returns 0 if either is missing. */
 int fmpc_alloc_init(void);
 /* Flags the calling thread as the control loop's (counted while flagged). */

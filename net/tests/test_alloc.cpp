@@ -1,7 +1,8 @@
 // The agent's steady-state control loop allocates nothing (STYLE.md 1; issue 6): agent 0 runs
 // in this process (run_agent, its DDS participant on loopback), the world and agents 1-3 as
 // child processes, over the four-quadcopter column. Every heap allocation is counted
-// (alloc_hooks.c interposes the malloc family for every library; operator new is replaced here)
+// (fmpc::heap_count interposes the malloc family for every library and hands each call to
+// alloc_hooks.c; operator new is replaced here)
 // over N whole control periods, and attributed by thread and by the code that asked:
 //   ours    = C++ operator new anywhere in the loop thread, and malloc called from our code (our
 //             libraries, Eigen, inlined templates) or from libstdc++/libc in the loop thread;
@@ -11,6 +12,8 @@
 // receive path and its writer history), not our loop's; docs/dds.md reports them.
 #include "alloc_hooks.h"
 #include "test_support.hpp"
+
+#include <fmpc/testing/heap_count.hpp>
 
 #include <fmpc/net/process.hpp>
 #include <fmpc/net/runtime.hpp>
@@ -174,8 +177,15 @@ void report(const char* what, const CountingProbe& p) {
     std::printf("  our malloc called from executable offset 0x%lx (addr2line -f -i -C -e net_alloc_test 0x%lx)\n", where[i], where[i]);
 }
 
+// fmpc::heap_count's interposed allocator feeds alloc_hooks.c's attribution by thread and caller.
+bool hooks_ready() {
+  fmpc::testing::set_heap_observer(&fmpc_alloc_note);
+  return fmpc_alloc_init() != 0;
+}
+
 TEST(AgentAllocations, CountersSeeOursAndCyclonesSeparately) {
-  ASSERT_TRUE(fmpc_alloc_init()) << "code ranges of the executable and libddsc not found";
+  if (!fmpc::testing::heap_allocations_counted()) GTEST_SKIP() << "allocator not interposed (sanitizer build)";
+  ASSERT_TRUE(hooks_ready()) << "code ranges of the executable and libddsc not found";
   const Counts a = Counts::now();
   fmpc_alloc_loop_thread(1);
   auto p = std::make_unique<int>(7);                    // operator new: ours
@@ -192,7 +202,8 @@ TEST(AgentAllocations, CountersSeeOursAndCyclonesSeparately) {
 }
 
 TEST(AgentAllocations, NoneOfOursInTheSteadyStateLockstepLoop) {
-  ASSERT_TRUE(fmpc_alloc_init());
+  if (!fmpc::testing::heap_allocations_counted()) GTEST_SKIP() << "allocator not interposed (sanitizer build)";
+  ASSERT_TRUE(hooks_ready());
   CountingProbe probe(30, 170);  // of 201 steps (20 s)
   fly("lockstep", TimingMode::kLockstep, 20.0, 1.0, probe);
   report("lockstep", probe);
@@ -204,7 +215,8 @@ TEST(AgentAllocations, NoneOfOursInTheSteadyStateLockstepLoop) {
 }
 
 TEST(AgentAllocations, NoneOfOursInTheSteadyStateRealtimeLoop) {
-  ASSERT_TRUE(fmpc_alloc_init());
+  if (!fmpc::testing::heap_allocations_counted()) GTEST_SKIP() << "allocator not interposed (sanitizer build)";
+  ASSERT_TRUE(hooks_ready());
   CountingProbe probe(20, 130);  // ticks of 15 simulated s at 3x: 5 s of wall clock
   fly("realtime", TimingMode::kRealtime, 15.0, 3.0, probe);
   report("realtime", probe);

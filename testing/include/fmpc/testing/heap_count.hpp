@@ -14,6 +14,12 @@ namespace fmpc::testing {
 /// Number of heap allocations made since the program started, by any thread.
 long heap_allocations();
 
+/// Called on every allocation, on the allocating thread, with the address of the code that asked
+/// (the caller of malloc): for tests that attribute allocations by thread or by library
+/// (net/tests/alloc_hooks.c). nullptr (the default) for none. The observer must not allocate.
+using HeapObserver = void (*)(const void* caller);
+void set_heap_observer(HeapObserver observer);
+
 /// False where the allocator cannot be interposed (AddressSanitizer builds, which bring their
 /// own): tests then skip instead of passing vacuously. (A thread or memory sanitizer preset
 /// would need the same exclusion; none exists.)
