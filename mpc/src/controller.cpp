@@ -235,7 +235,6 @@ struct Controller::Impl {
   std::vector<Other> others;
   int n_others = 0;
   Eigen::Matrix3Xd sumZ, w, Xlin, Xlin_cur, X, q, M, suffix, e0, scratch3;
-  Eigen::Matrix3Xd ws_path;  //!< (3 x Hp) positions of the workspace rows' feasible sequence
   Eigen::VectorXd Ulin, Ulin_cur, U, Uunc, f, lb, ub, grad, fq, lbq, ubq, xq;
   Eigen::MatrixXd H, Hq;
   Eigen::LLT<Eigen::MatrixXd> llt;
@@ -403,7 +402,7 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   for (auto& o : others) o.Y = Eigen::Matrix3Xd::Zero(3, hp);
   sumZ = w = Xlin = Xlin_cur = X = q = Eigen::Matrix3Xd::Zero(3, hp);
   M = suffix = Eigen::Matrix3Xd::Zero(3, 3 * hp);
-  e0 = scratch3 = ws_path = Eigen::Matrix3Xd::Zero(3, hp);
+  e0 = scratch3 = Eigen::Matrix3Xd::Zero(3, hp);
   Ulin = Ulin_cur = U = Uunc = f = lb = ub = grad = Eigen::VectorXd::Zero(n);
   for (int k = 0; k < hu; ++k) {
     lb.segment<3>(3 * k) = s.velocity_min;  // A.16-A.17 as box bounds
@@ -703,24 +702,18 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
   // sequence holds every workspace row, so these rows never make the plain or relaxed QP
   // infeasible, however far outside x0 is and however long the held tail.
   if (s.workspace.enabled) {
-    for (int a = 0; a < 3; ++a) {
-      const double lo_box = s.workspace.min(a), hi_box = s.workspace.max(a);
-      double p = x0(a), u = 0.0;
-      for (int t = 0; t < hp; ++t) {
-        if (t < hu) {
-          const int held = t == hu - 1 ? hp - hu + 1 : 1;  // steps this input is applied for
-          const double target = std::clamp(p, lo_box, hi_box);
-          u = std::clamp((target - p) / (T * held), s.velocity_min(a), s.velocity_max(a));
-        }
-        p += T * u;
-        ws_path(a, t) = p;
-      }
-    }
+    Eigen::Vector3d p = x0, u = Eigen::Vector3d::Zero();  // the sequence's position and input
     for (int t = 0; t < hp; ++t)
       for (int a = 0; a < 3; ++a) {
-        const double p = ws_path(a, t);
-        const double hi = p > s.workspace.max(a) ? p + kReachMargin : s.workspace.max(a);
-        const double lo = p < s.workspace.min(a) ? p - kReachMargin : s.workspace.min(a);
+        const double lo_box = s.workspace.min(a), hi_box = s.workspace.max(a);
+        if (t < hu) {
+          const int held = t == hu - 1 ? hp - hu + 1 : 1;  // steps this input is applied for
+          const double target = std::clamp(p(a), lo_box, hi_box);
+          u(a) = std::clamp((target - p(a)) / (T * held), s.velocity_min(a), s.velocity_max(a));
+        }
+        p(a) += T * u(a);
+        const double hi = p(a) > hi_box ? p(a) + kReachMargin : hi_box;
+        const double lo = p(a) < lo_box ? p(a) - kReachMargin : lo_box;
         add_row(t, workspace_group, Eigen::Vector3d::Unit(a), hi);
         add_row(t, workspace_group, -Eigen::Vector3d::Unit(a), -lo);
       }
