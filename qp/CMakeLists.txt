@@ -1,5 +1,5 @@
 # fmpc::qp: the dense QP solver (Eigen only). fmpc::qp_io: the JSON-lines QP exchange format.
-add_library(fmpc_qp src/solver.cpp src/kkt.cpp)
+add_library(fmpc_qp src/solver.cpp src/kkt.cpp src/cholesky.cpp)
 add_library(fmpc::qp ALIAS fmpc_qp)
 target_include_directories(fmpc_qp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(fmpc_qp PUBLIC Eigen3::Eigen PRIVATE fmpc_warnings)

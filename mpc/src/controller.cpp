@@ -9,6 +9,7 @@
 #include <fmpc/mpc/controller.hpp>
 #include <fmpc/mpc/polygon.hpp>
 #include <fmpc/mpc/terms.hpp>
+#include <fmpc/qp/cholesky.hpp>
 #include <fmpc/qp/solver.hpp>
 
 #include <Eigen/Cholesky>
@@ -237,9 +238,13 @@ struct Controller::Impl {
   Eigen::Matrix3Xd sumZ, w, Xlin, Xlin_cur, X, q, M, suffix, e0, scratch3;
   Eigen::VectorXd Ulin, Ulin_cur, U, Uunc, f, lb, ub, grad, fq, lbq, ubq, xq;
   Eigen::MatrixXd H, Hq;
-  Eigen::LLT<Eigen::MatrixXd> llt;
+  //! (3Hu x 3Hu) Cholesky factor of H in its lower triangle (strict upper triangle zero); our
+  //! own kernels (fmpc/qp/cholesky.hpp): Eigen's LLT costs 1.5x more at this size (issue 4).
+  Eigen::MatrixXd Lh;
+  Eigen::VectorXd Lh_inv;   //!< 1 / diag(Lh)
+  bool factor_ok = false;   //!< Lh is the factor of this step's H
   bool h_soft = false;      //!< a soft term was added to H this step
-  bool llt_plain = false;   //!< llt holds the factor of the soft-term-free H of llt_kc
+  bool llt_plain = false;   //!< Lh holds the factor of the soft-term-free H of llt_kc
   double llt_kc = 0.0;
   std::vector<StepRow> rows;
   int n_rows = 0;
@@ -341,7 +346,10 @@ struct Controller::Impl {
     int index = 0;  //!< row index in its array, or the variable
   };
   std::vector<GuessMember> gmem;  //!< (capacity 3Hu) the working set
-  Eigen::MatrixXd Vg, Sg;         //!< (3Hu x 3Hu) L^-1 N_W, Schur complement N_W' H^-1 N_W
+  //! (3Hu x 3Hu) V = L^-1 N_W, one column per member (row-major: dense::forward_rows)
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Vg;
+  Eigen::MatrixXd Sg;             //!< (3Hu x 3Hu) Schur complement N_W' H^-1 N_W = V'V, then its factor
+  Eigen::VectorXd sg_inv;         //!< (3Hu) 1 / diag of the factor of S
   Eigen::VectorXd rg, yg, tg;     //!< (3Hu) residuals at the unconstrained optimum, multipliers, scratch
   bool solve_remembered_plain(int& iterations);
   int row_group(int kind, int index) const;
@@ -388,7 +396,7 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
     : s(settings), fm(formation),
       hz(settings.prediction_horizon, settings.control_horizon, settings.period),
       hp(settings.prediction_horizon), hu(settings.control_horizon), n(3 * settings.control_horizon),
-      T(settings.period), agent_id(formation.id), llt(3 * settings.control_horizon),
+      T(settings.period), agent_id(formation.id), Lh(Eigen::MatrixXd::Zero(3 * settings.control_horizon, 3 * settings.control_horizon)),
       solver(Capacity(settings).n_max, Capacity(settings).m_max) {
   const Capacity cap(settings);
   if (s.collision.plane == Plane::kXY) mask_col = Eigen::Vector3d(1.0, 1.0, 0.0);
@@ -457,8 +465,10 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   warm_guess.reserve(n_max);
   row_scratch = Eigen::VectorXd::Zero(n);
   gmem.reserve(n);
-  Vg = Sg = Eigen::MatrixXd::Zero(n, n);
-  rg = yg = tg = Eigen::VectorXd::Zero(n);
+  Vg.setZero(n, n);
+  Sg = Eigen::MatrixXd::Zero(n, n);
+  rg = yg = tg = sg_inv = Eigen::VectorXd::Zero(n);
+  Lh_inv = Eigen::VectorXd::Zero(n);
 }
 
 // Neighbour predictions: Eq. 13 (first_input), shifted shared plans (plan), static (Sec. 4.1.1).
@@ -729,13 +739,17 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
   // (per pair, 7 full rank-one updates and 7 passes cost 0.8 us more at Hp 15).
   if (n_soft > 0 || pp_soft.any()) {
     h_soft = true;
-    for (int j = 0; j < n; ++j)
-      for (int k = 0; k < n_soft; ++k) H.col(j).tail(n - j) += Gsoft(j, k) * Gsoft.col(k).tail(n - j);
+    // Our kernel on contiguous columns (Eigen's per-column block expressions cost 1.4 us more).
+    double* h = H.data();
+    qp::dense::rank_update_lower(Gsoft.data(), static_cast<int>(Gsoft.rows()), n, n_soft, h, n);
     if (pp_soft.any())
       for (int b = 0; b < hu; ++b)
-        for (int a = b; a < hu; ++a)
-          for (int d = 0; d < 3; ++d) H(3 * a + d, 3 * b + d) += pp_soft(d) * hz.ltl(a, b);
-    H.triangularView<Eigen::StrictlyUpper>() = H.transpose();
+        for (int a = b; a < hu; ++a) {
+          const double l = hz.ltl(a, b);
+          for (int d = 0; d < 3; ++d) h[static_cast<std::ptrdiff_t>(n) * (3 * b + d) + 3 * a + d] += pp_soft(d) * l;
+        }
+    for (int j = 0; j < n; ++j)
+      for (int i = j + 1; i < n; ++i) h[static_cast<std::ptrdiff_t>(n) * i + j] = h[static_cast<std::ptrdiff_t>(n) * j + i];
   }
 }
 
@@ -932,10 +946,10 @@ bool Controller::Impl::certify_infeasible() const {
 bool Controller::Impl::prepare_solver(int nq) {
   qp::Status st;
   if (nq == n) {
-    st = solver.prepare_factor(llt.matrixLLT());  // its strict upper triangle is ignored
+    st = solver.prepare_factor(Lh);
   } else {
     auto L = Lq.topLeftCorner(nq, nq);
-    L.topLeftCorner(n, n) = llt.matrixLLT();
+    L.topLeftCorner(n, n) = Lh;
     L.bottomRows(nq - n).setZero();
     for (int g = n; g < nq; ++g) L(g, g) = std::sqrt(kSlackQuadratic);
     st = solver.prepare_factor(L);
@@ -1432,44 +1446,56 @@ bool Controller::Impl::solve_remembered_plain(int& iterations) {
       if (i >= 0 && i < n) gmem.push_back({e.type == MemoryEntry::Type::kLower ? 4 : 5, i});
     }
   }
-  const auto L = llt.matrixL();
   int changes = 0;
+  int computed = 0;  // members 0..computed-1 have their column of V (L^-1 normal) and residual
+  const int ldv = static_cast<int>(Vg.cols());
   for (int round = 0; round < kGuessRounds; ++round) {
     const int nw = static_cast<int>(gmem.size());
     if (nw == 0 || nw > n) return false;
-    // Normals (columns of Vg), residuals at the unconstrained optimum.
-    for (int k = 0; k < nw; ++k) {
+    // New members: normals as columns of V (row-major, so that one forward substitution serves
+    // them all), residuals at the unconstrained optimum. Members kept from the last round keep
+    // theirs (the factor is the same all step).
+    for (int k = computed; k < nw; ++k) {
       const GuessMember& g = gmem[k];
-      auto col = Vg.col(k);
       double c;
       if (g.kind >= 4) {
-        col.setZero();
-        col(g.index) = g.kind == 5 ? 1.0 : -1.0;
+        row_scratch.setZero();
+        row_scratch(g.index) = g.kind == 5 ? 1.0 : -1.0;
         c = g.kind == 5 ? ub(g.index) : -lb(g.index);
       } else {
-        c = dense_normal(g.kind, g.index, col);
+        c = dense_normal(g.kind, g.index, row_scratch);
       }
-      rg(k) = col.dot(Uunc) - c;
+      rg(k) = row_scratch.dot(Uunc) - c;
+      for (int i = 0; i < n; ++i) Vg(i, k) = row_scratch(i);
     }
-    // Column by column (the matrix kernels' packing costs more than the work at this size).
-    for (int k = 0; k < nw; ++k) L.solveInPlace(Vg.col(k));
+    if (nw > computed) qp::dense::forward_rows(Lh.data(), n, Lh_inv.data(), n, &Vg(0, computed), nw - computed, ldv);
+    computed = nw;
+    // S = V'V (lower triangle), accumulated row by row of V; then its Cholesky factor in place.
     auto S = Sg.topLeftCorner(nw, nw);
-    for (int k = 0; k < nw; ++k)
-      for (int c = 0; c <= k; ++c) S(k, c) = Vg.col(k).dot(Vg.col(c));
-    for (int k = 0; k < nw; ++k) tg(k) = S(k, k);
-    {
-      Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> ls(S);
-      if (ls.info() != Eigen::Success) return false;
+    S.triangularView<Eigen::Lower>().setZero();
+    for (int i = 0; i < n; ++i) {
+      const double* v = &Vg(i, 0);
+      for (int c = 0; c < nw; ++c) {
+        const double vc = v[c];
+        for (int k = c; k < nw; ++k) S(k, c) += v[k] * vc;
+      }
     }
+    for (int k = 0; k < nw; ++k) tg(k) = S(k, k);
+    if (!qp::dense::cholesky(Sg.data(), n, Sg.data(), n, nw, sg_inv.data())) return false;
     for (int k = 0; k < nw; ++k)
       if (!(S(k, k) * S(k, k) > kPivot * tg(k))) return false;  // (nearly) dependent normals
     auto y = yg.head(nw);
     y = rg.head(nw);
-    S.triangularView<Eigen::Lower>().solveInPlace(y);
-    S.triangularView<Eigen::Lower>().transpose().solveInPlace(y);
-    tg.setZero();
-    for (int k = 0; k < nw; ++k) tg += y(k) * Vg.col(k);
-    L.transpose().solveInPlace(tg);
+    qp::dense::forward(Sg.data(), n, sg_inv.data(), nw, y.data());
+    qp::dense::backward(Sg.data(), n, sg_inv.data(), nw, y.data());
+    // U = Uunc - L^-T V y.
+    for (int i = 0; i < n; ++i) {
+      const double* v = &Vg(i, 0);
+      double acc = 0.0;
+      for (int k = 0; k < nw; ++k) acc += v[k] * y(k);
+      tg(i) = acc;
+    }
+    qp::dense::backward(Lh.data(), n, Lh_inv.data(), n, tg.data());
     U = Uunc - tg;
     if (!U.allFinite()) return false;
     hz.positions(x0_cache, U, X);
@@ -1483,9 +1509,15 @@ bool Controller::Impl::solve_remembered_plain(int& iterations) {
         ++changes;
         continue;
       }
-      gmem[keep++] = gmem[k];
+      if (keep != k) {  // the member's column of V and residual move with it
+        gmem[keep] = gmem[k];
+        rg(keep) = rg(k);
+        for (int i = 0; i < n; ++i) Vg(i, keep) = Vg(i, k);
+      }
+      ++keep;
     }
     gmem.resize(keep);
+    computed = keep;
     // Primal: bounds, then every candidate row (members hold with equality, to rounding).
     auto join = [&](int kind, int index) {
       changed = true;
@@ -1717,13 +1749,14 @@ const StepOutput& Controller::step(const StepInput& in) {
     // factorisation, which had no soft term either, H is bit for bit that matrix and its factor
     // is kept (hard-constraint runs and quadcopters far from everyone: most steps).
     if (!(m.llt_plain && !m.h_soft && kc == m.llt_kc)) {
-      m.llt.compute(m.H);
-      m.llt_plain = !m.h_soft && m.llt.info() == Eigen::Success;
+      m.factor_ok = qp::dense::cholesky(m.H.data(), m.n, m.Lh.data(), m.n, m.n, m.Lh_inv.data());
+      m.llt_plain = !m.h_soft && m.factor_ok;
       m.llt_kc = kc;
     }
-    if (m.llt.info() == Eigen::Success && m.f.allFinite()) {
+    if (m.factor_ok && m.f.allFinite()) {
       m.Uunc = -m.f;
-      m.llt.solveInPlace(m.Uunc);
+      qp::dense::forward(m.Lh.data(), m.n, m.Lh_inv.data(), m.n, m.Uunc.data());
+      qp::dense::backward(m.Lh.data(), m.n, m.Lh_inv.data(), m.n, m.Uunc.data());
       if (s.fast_path) {
         m.hz.positions(x0, m.Uunc, m.X);
         bool in_bounds = true;
