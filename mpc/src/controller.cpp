@@ -1472,14 +1472,7 @@ bool Controller::Impl::solve_remembered_plain(int& iterations) {
     computed = nw;
     // S = V'V (lower triangle), accumulated row by row of V; then its Cholesky factor in place.
     auto S = Sg.topLeftCorner(nw, nw);
-    S.triangularView<Eigen::Lower>().setZero();
-    for (int i = 0; i < n; ++i) {
-      const double* v = &Vg(i, 0);
-      for (int c = 0; c < nw; ++c) {
-        const double vc = v[c];
-        for (int k = c; k < nw; ++k) S(k, c) += v[k] * vc;
-      }
-    }
+    qp::dense::gram_lower_rows(Vg.data(), ldv, n, nw, Sg.data(), n);
     for (int k = 0; k < nw; ++k) tg(k) = S(k, k);
     if (!qp::dense::cholesky(Sg.data(), n, Sg.data(), n, nw, sg_inv.data())) return false;
     for (int k = 0; k < nw; ++k)

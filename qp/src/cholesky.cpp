@@ -5,46 +5,68 @@
 
 namespace fmpc::qp::dense {
 
+// Each kernel is compiled twice, for the baseline (x86-64-v2: SSE4.2) and for AVX2, and the
+// loader picks the AVX2 one where the CPU has it (GCC function multi-versioning). AVX2 without
+// FMA: four doubles per instruction and the same roundings as the baseline (no fused
+// multiply-add), so results do not depend on the machine.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
+#define FMPC_DENSE_KERNEL __attribute__((target_clones("avx2", "default")))
+#else
+#define FMPC_DENSE_KERNEL
+#endif
+
 namespace {
 inline double* col(double* m, int ld, int j) { return m + static_cast<std::ptrdiff_t>(ld) * j; }
 inline const double* col(const double* m, int ld, int j) { return m + static_cast<std::ptrdiff_t>(ld) * j; }
 }  // namespace
 
-bool cholesky(const double* a, int lda, double* l, int ldl, int n, double* inv_diag) {
-  // Left-looking (column by column): L(j:n, j) = (A(j:n, j) - L(j:n, 0:j) L(j, 0:j)') / L(j, j).
-  // The update by earlier columns is taken four at a time (one pass over column j per four).
+namespace {
+// Rows [i0, i0 + W) of column j of the left-looking Cholesky: a(i, j) - sum_{k<j} L(i, k) L(j, k),
+// the W partial sums held in registers over the whole k loop.
+template <int W>
+inline void cholesky_update_block(const double* a, int lda, double* l, int ldl, int i0, int j) {
+  double acc[W];
+  const double* aj = a + static_cast<std::ptrdiff_t>(lda) * j + i0;
+  for (int r = 0; r < W; ++r) acc[r] = aj[r];
+  for (int k = 0; k < j; ++k) {
+    const double* ck = l + static_cast<std::ptrdiff_t>(ldl) * k;
+    const double ljk = ck[j];
+    for (int r = 0; r < W; ++r) acc[r] -= ck[i0 + r] * ljk;
+  }
+  double* cj = l + static_cast<std::ptrdiff_t>(ldl) * j + i0;
+  for (int r = 0; r < W; ++r) cj[r] = acc[r];
+}
+}  // namespace
+
+FMPC_DENSE_KERNEL bool cholesky(const double* a, int lda, double* l, int ldl, int n, double* inv_diag) {
+  // Left-looking (column by column): L(j:n, j) = (A(j:n, j) - L(j:n, 0:j) L(j, 0:j)') / L(j, j),
+  // eight (then four, two, one) rows of column j at a time. In place is safe: column j of A is
+  // read only by the block that overwrites it, before it does.
   for (int j = 0; j < n; ++j) {
+    int i = j;
+    for (; i + 8 <= n; i += 8) cholesky_update_block<8>(a, lda, l, ldl, i, j);
+    if (i + 4 <= n) {
+      cholesky_update_block<4>(a, lda, l, ldl, i, j);
+      i += 4;
+    }
+    if (i + 2 <= n) {
+      cholesky_update_block<2>(a, lda, l, ldl, i, j);
+      i += 2;
+    }
+    if (i < n) cholesky_update_block<1>(a, lda, l, ldl, i, j);
     double* cj = col(l, ldl, j);
-    if (l != a || ldl != lda) {
-      const double* aj = col(a, lda, j);
-      for (int i = j; i < n; ++i) cj[i] = aj[i];
-    }
-    int k = 0;
-    for (; k + 3 < j; k += 4) {
-      const double* c0 = col(l, ldl, k);
-      const double* c1 = col(l, ldl, k + 1);
-      const double* c2 = col(l, ldl, k + 2);
-      const double* c3 = col(l, ldl, k + 3);
-      const double l0 = c0[j], l1 = c1[j], l2 = c2[j], l3 = c3[j];
-      for (int i = j; i < n; ++i) cj[i] -= (c0[i] * l0 + c1[i] * l1) + (c2[i] * l2 + c3[i] * l3);
-    }
-    for (; k < j; ++k) {
-      const double* ck = col(l, ldl, k);
-      const double lk = ck[j];
-      for (int i = j; i < n; ++i) cj[i] -= ck[i] * lk;
-    }
     const double d = cj[j];
     if (!(d > 0.0)) return false;
     const double r = std::sqrt(d);
     const double inv = 1.0 / r;
     cj[j] = r;
     inv_diag[j] = inv;
-    for (int i = j + 1; i < n; ++i) cj[i] *= inv;
+    for (int q = j + 1; q < n; ++q) cj[q] *= inv;
   }
   return true;
 }
 
-void forward(const double* l, int ldl, const double* inv_diag, int n, double* b) {
+FMPC_DENSE_KERNEL void forward(const double* l, int ldl, const double* inv_diag, int n, double* b) {
   // Column-oriented: b_j /= L(j, j), then b(j+1:n) -= L(j+1:n, j) b_j (contiguous column).
   for (int j = 0; j < n; ++j) {
     const double* cj = col(l, ldl, j);
@@ -54,7 +76,7 @@ void forward(const double* l, int ldl, const double* inv_diag, int n, double* b)
   }
 }
 
-void backward(const double* l, int ldl, const double* inv_diag, int n, double* b) {
+FMPC_DENSE_KERNEL void backward(const double* l, int ldl, const double* inv_diag, int n, double* b) {
   // L' x = b from the last row up: x_i = (b_i - L(i+1:n, i)' x(i+1:n)) / L(i, i), the dot
   // product in four partial sums (one dependent chain would be latency-bound).
   for (int i = n - 1; i >= 0; --i) {
@@ -72,22 +94,43 @@ void backward(const double* l, int ldl, const double* inv_diag, int n, double* b
   }
 }
 
-void forward_rows(const double* l, int ldl, const double* inv_diag, int n, double* v, int k, int ldv) {
-  for (int j = 0; j < n; ++j) {
-    const double* cj = col(l, ldl, j);
-    double* vj = v + static_cast<std::ptrdiff_t>(ldv) * j;
-    const double d = inv_diag[j];
-    for (int c = 0; c < k; ++c) vj[c] *= d;
-    for (int i = j + 1; i < n; ++i) {
-      const double lij = cj[i];
-      if (lij == 0.0) continue;
-      double* vi = v + static_cast<std::ptrdiff_t>(ldv) * i;
-      for (int c = 0; c < k; ++c) vi[c] -= lij * vj[c];
+namespace {
+// Rows i of the columns [c0, c0 + W) of V: v_i = (v_i - sum_{j<i} L(i, j) v_j) / L(i, i), the W
+// partial sums held in registers over the whole j loop (W known at compile time).
+template <int W>
+inline void forward_rows_block(const double* l, int ldl, const double* inv_diag, int n, double* v, int ldv) {
+  for (int i = 0; i < n; ++i) {
+    double acc[W];
+    double* vi = v + static_cast<std::ptrdiff_t>(ldv) * i;
+    for (int c = 0; c < W; ++c) acc[c] = vi[c];
+    for (int j = 0; j < i; ++j) {
+      const double lij = l[static_cast<std::ptrdiff_t>(ldl) * j + i];
+      const double* vj = v + static_cast<std::ptrdiff_t>(ldv) * j;
+      for (int c = 0; c < W; ++c) acc[c] -= lij * vj[c];
     }
+    const double d = inv_diag[i];
+    for (int c = 0; c < W; ++c) vi[c] = acc[c] * d;
   }
 }
+}  // namespace
 
-void rank_update_lower(const double* g, int ldg, int n, int k, double* h, int ldh) {
+FMPC_DENSE_KERNEL void forward_rows(const double* l, int ldl, const double* inv_diag, int n, double* v, int k,
+                                    int ldv) {
+  // Row-oriented, eight (then four, two, one) right-hand sides at a time.
+  int c = 0;
+  for (; c + 8 <= k; c += 8) forward_rows_block<8>(l, ldl, inv_diag, n, v + c, ldv);
+  if (c + 4 <= k) {
+    forward_rows_block<4>(l, ldl, inv_diag, n, v + c, ldv);
+    c += 4;
+  }
+  if (c + 2 <= k) {
+    forward_rows_block<2>(l, ldl, inv_diag, n, v + c, ldv);
+    c += 2;
+  }
+  if (c < k) forward_rows_block<1>(l, ldl, inv_diag, n, v + c, ldv);
+}
+
+FMPC_DENSE_KERNEL void rank_update_lower(const double* g, int ldg, int n, int k, double* h, int ldh) {
   int c = 0;
   for (; c + 3 < k; c += 4) {
     const double* g0 = col(g, ldg, c);
@@ -107,6 +150,37 @@ void rank_update_lower(const double* g, int ldg, int n, int k, double* h, int ld
       double* hj = col(h, ldh, j);
       for (int i = j; i < n; ++i) hj[i] += gc[i] * a;
     }
+  }
+}
+
+namespace {
+// S(r0 + r, c) for r in [0, W): the sum over the rows i of V of V(i, r0 + r) V(i, c), in registers.
+template <int W>
+inline void gram_block(const double* v, int ldv, int n, int r0, int c, double* s, int lds) {
+  double acc[W] = {};
+  for (int i = 0; i < n; ++i) {
+    const double* vi = v + static_cast<std::ptrdiff_t>(ldv) * i;
+    const double vc = vi[c];
+    for (int r = 0; r < W; ++r) acc[r] += vi[r0 + r] * vc;
+  }
+  double* sc = s + static_cast<std::ptrdiff_t>(lds) * c + r0;
+  for (int r = 0; r < W; ++r) sc[r] = acc[r];
+}
+}  // namespace
+
+FMPC_DENSE_KERNEL void gram_lower_rows(const double* v, int ldv, int n, int k, double* s, int lds) {
+  for (int c = 0; c < k; ++c) {
+    int r = c;
+    for (; r + 8 <= k; r += 8) gram_block<8>(v, ldv, n, r, c, s, lds);
+    if (r + 4 <= k) {
+      gram_block<4>(v, ldv, n, r, c, s, lds);
+      r += 4;
+    }
+    if (r + 2 <= k) {
+      gram_block<2>(v, ldv, n, r, c, s, lds);
+      r += 2;
+    }
+    if (r < k) gram_block<1>(v, ldv, n, r, c, s, lds);
   }
 }
 

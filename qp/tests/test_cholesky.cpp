@@ -127,6 +127,27 @@ TEST(DenseCholesky, RankUpdateAddsGGTransposeToTheLowerTriangleOnly) {
     }
 }
 
+TEST(DenseCholesky, GramOfRowStoredColumnsIsVTransposeV) {
+  const std::uint64_t seed = test_seed(123);
+  std::printf("seed %llu (FMPC_TEST_SEED to replay)\n", static_cast<unsigned long long>(seed));
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int n = 1; n <= 31; n += 3)
+    for (int k = 1; k <= 19; ++k) {
+      const int ldv = k + 3, lds = k + 1;
+      using RowMajor = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+      const RowMajor V = RowMajor::NullaryExpr(n, ldv, [&] { return u(rng); });
+      Eigen::MatrixXd S = Eigen::MatrixXd::Constant(lds, k, 5.0);
+      dense::gram_lower_rows(V.data(), ldv, n, k, S.data(), lds);
+      const Eigen::MatrixXd want = V.leftCols(k).transpose() * V.leftCols(k);
+      for (int c = 0; c < k; ++c) {
+        for (int r = 0; r < c; ++r) ASSERT_EQ(S(r, c), 5.0) << "upper triangle touched";
+        for (int r = c; r < k; ++r) ASSERT_NEAR(S(r, c), want(r, c), 1e-13 * n) << "n " << n << " k " << k;
+        ASSERT_EQ(S(k, c), 5.0) << "row beyond k touched";
+      }
+    }
+}
+
 TEST(DenseCholesky, RejectsMatricesThatAreNotPositiveDefinite) {
   // Indefinite: eigenvalues 1 and -1.
   const double indefinite[4] = {0.0, 1.0, 1.0, 0.0};

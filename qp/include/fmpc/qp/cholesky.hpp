@@ -31,4 +31,8 @@ void forward_rows(const double* l, int ldl, const double* inv_diag, int n, doubl
 //! G per pass over H. The strict upper triangle of h is not touched.
 void rank_update_lower(const double* g, int ldg, int n, int k, double* h, int ldh);
 
+//! Lower triangle of S (k x k, column-major) := V'V for V (n x k) stored by rows as in
+//! forward_rows. The strict upper triangle of s is not touched.
+void gram_lower_rows(const double* v, int ldv, int n, int k, double* s, int lds);
+
 }  // namespace fmpc::qp::dense
