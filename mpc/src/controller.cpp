@@ -334,6 +334,7 @@ struct Controller::Impl {
   int select(int kind, int index, int group);  //!< 1 if the row is new to the set
   bool overflow = false;
   int add_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv, bool relaxed);
+  bool any_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv) const;  //!< as add_violated (plain), selecting nothing
   bool solve_screened(bool relaxed, bool screen, int& iterations);
   void write_row(int r, int kind, int index);
   double dense_normal(int kind, int index, Eigen::Ref<Eigen::VectorXd> a) const;
@@ -1161,6 +1162,25 @@ int Controller::Impl::add_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv, 
   return violated;
 }
 
+// Whether add_violated(Uv, false) would select a row (positions in X), without selecting any:
+// the unconstrained optimum's check, which the remembered-set path needs no rows for.
+bool Controller::Impl::any_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv) const {
+  for (int i = 0; i < n_rows; ++i)
+    if (row_value(0, i, Uv) > kRowTolerance) return true;
+  for (int i = 0; i < n_exp; ++i)
+    if (row_value(1, i, Uv) > kRowTolerance) return true;
+  for (int i = 0; i < static_cast<int>(rate.size()); ++i)
+    if (row_value(3, i, Uv) > kRowTolerance) return true;
+  const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
+  for (int bi = 0; bi < n_conn; ++bi) {
+    const ConnBlock& b = conn[bi];
+    if ((X.col(b.t) - b.center).norm() <= h) continue;
+    for (int k = 0; k < kNormals; ++k)
+      if (row_value(2, bi * kNormals + k, Uv) > kRowTolerance) return true;
+  }
+  return false;
+}
+
 void Controller::Impl::clear_selection() {
   for (int r = 0; r < m_sel; ++r) {
     const int k = sel_kind[r], i = sel_index[r];
@@ -1590,6 +1610,9 @@ bool Controller::Impl::solve_fast(int& iterations, StepStatus& status) {
     }
     plain_tried = true;  // the solver's check of the same set would fail alike: start it cold
   }
+  // The rows the unconstrained optimum violates go to the solver first, then the screened ones.
+  hz.positions(x0_cache, Uunc, X);
+  add_violated(Uunc, false);
   select_near(Xlin);
   if (relaxed_first) {
     if (relaxed_screened()) {
@@ -1755,8 +1778,7 @@ const StepOutput& Controller::step(const StepInput& in) {
         bool in_bounds = true;
         for (int i = 0; i < m.n; ++i)
           in_bounds &= m.Uunc(i) >= m.lb(i) - 1e-12 && m.Uunc(i) <= m.ub(i) + 1e-12;
-        const int violated = m.add_violated(m.Uunc, false);
-        if (in_bounds && violated == 0 && m.Uunc.allFinite()) {
+        if (in_bounds && !m.any_violated(m.Uunc) && m.Uunc.allFinite()) {
           m.U = m.Uunc;
           solved = true;
         } else {

@@ -130,26 +130,36 @@ FMPC_DENSE_KERNEL void forward_rows(const double* l, int ldl, const double* inv_
   if (c < k) forward_rows_block<1>(l, ldl, inv_diag, n, v + c, ldv);
 }
 
-FMPC_DENSE_KERNEL void rank_update_lower(const double* g, int ldg, int n, int k, double* h, int ldh) {
-  int c = 0;
-  for (; c + 3 < k; c += 4) {
-    const double* g0 = col(g, ldg, c);
-    const double* g1 = col(g, ldg, c + 1);
-    const double* g2 = col(g, ldg, c + 2);
-    const double* g3 = col(g, ldg, c + 3);
-    for (int j = 0; j < n; ++j) {
-      const double a0 = g0[j], a1 = g1[j], a2 = g2[j], a3 = g3[j];
-      double* hj = col(h, ldh, j);
-      for (int i = j; i < n; ++i) hj[i] += (g0[i] * a0 + g1[i] * a1) + (g2[i] * a2 + g3[i] * a3);
-    }
+namespace {
+// Rows [i0, i0 + W) of column j of H += G G', the W sums in registers over the k columns of G.
+template <int W>
+inline void rank_update_block(const double* g, int ldg, int k, double* h, int ldh, int i0, int j) {
+  double* hj = h + static_cast<std::ptrdiff_t>(ldh) * j + i0;
+  double acc[W];
+  for (int r = 0; r < W; ++r) acc[r] = hj[r];
+  for (int c = 0; c < k; ++c) {
+    const double* gc = g + static_cast<std::ptrdiff_t>(ldg) * c;
+    const double gjc = gc[j];
+    for (int r = 0; r < W; ++r) acc[r] += gc[i0 + r] * gjc;
   }
-  for (; c < k; ++c) {
-    const double* gc = col(g, ldg, c);
-    for (int j = 0; j < n; ++j) {
-      const double a = gc[j];
-      double* hj = col(h, ldh, j);
-      for (int i = j; i < n; ++i) hj[i] += gc[i] * a;
+  for (int r = 0; r < W; ++r) hj[r] = acc[r];
+}
+}  // namespace
+
+FMPC_DENSE_KERNEL void rank_update_lower(const double* g, int ldg, int n, int k, double* h, int ldh) {
+  if (k <= 0) return;
+  for (int j = 0; j < n; ++j) {
+    int i = j;
+    for (; i + 8 <= n; i += 8) rank_update_block<8>(g, ldg, k, h, ldh, i, j);
+    if (i + 4 <= n) {
+      rank_update_block<4>(g, ldg, k, h, ldh, i, j);
+      i += 4;
     }
+    if (i + 2 <= n) {
+      rank_update_block<2>(g, ldg, k, h, ldh, i, j);
+      i += 2;
+    }
+    if (i < n) rank_update_block<1>(g, ldg, k, h, ldh, i, j);
   }
 }
 
