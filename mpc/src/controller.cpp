@@ -222,6 +222,7 @@ struct Controller::Impl {
   Eigen::Vector3d mask_col = Eigen::Vector3d::Ones();  //!< collision mask (x-y mode: 1 1 0)
   Eigen::VectorXd weight_mask;  //!< (Hp) 1 from step Hw on (Eq. 7), 0 before
   Eigen::MatrixXd G;            //!< (Hu x Hu) Lhat' Lambda_1 Lhat
+  Eigen::MatrixXd G_kron;       //!< (3Hu x 3Hu) G (x) I3
   double cos_beta = 1.0;
 
   // Plans, keyed by their stamps (second pass at the same time reuses `committed`).
@@ -236,7 +237,7 @@ struct Controller::Impl {
   std::vector<Other> others;
   int n_others = 0;
   Eigen::Matrix3Xd sumZ, w, Xlin, Xlin_cur, X, q, M, suffix, e0, scratch3;
-  Eigen::VectorXd Ulin, Ulin_cur, U, Uunc, f, lb, ub, grad, fq, lbq, ubq, xq;
+  Eigen::VectorXd Ulin, Ulin_cur, U, Uunc, f, lb, ub, grad, pair_sums, fq, lbq, ubq, xq;
   Eigen::MatrixXd H, Hq;
   //! (3Hu x 3Hu) Cholesky factor of H in its lower triangle (strict upper triangle zero); our
   //! own kernels (fmpc/qp/cholesky.hpp): Eigen's LLT costs 1.5x more at this size (issue 4).
@@ -404,6 +405,10 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   weight_mask = Eigen::VectorXd::Zero(hp);
   for (int t = 0; t < hp; ++t) weight_mask(t) = (t + 1 >= s.first_penalized_step) ? 1.0 : 0.0;  // Eq. 7: from Hw
   G = hz.lhat.transpose() * weight_mask.asDiagonal() * hz.lhat;
+  G_kron = Eigen::MatrixXd::Zero(n, n);
+  for (int a = 0; a < hu; ++a)
+    for (int b = 0; b < hu; ++b)
+      for (int d = 0; d < 3; ++d) G_kron(3 * a + d, 3 * b + d) = G(a, b);
   cos_beta = normals().cos_beta;
   committed.U = Eigen::VectorXd::Zero(n);
   current.U = Eigen::VectorXd::Zero(n);
@@ -412,7 +417,7 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   sumZ = w = Xlin = Xlin_cur = X = q = Eigen::Matrix3Xd::Zero(3, hp);
   M = suffix = Eigen::Matrix3Xd::Zero(3, 3 * hp);
   e0 = scratch3 = Eigen::Matrix3Xd::Zero(3, hp);
-  Ulin = Ulin_cur = U = Uunc = f = lb = ub = grad = Eigen::VectorXd::Zero(n);
+  Ulin = Ulin_cur = U = Uunc = f = lb = ub = grad = pair_sums = Eigen::VectorXd::Zero(n);
   for (int k = 0; k < hu; ++k) {
     lb.segment<3>(3 * k) = s.velocity_min;  // A.16-A.17 as box bounds
     ub.segment<3>(3 * k) = s.velocity_max;
@@ -762,12 +767,16 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
 void Controller::Impl::add_averaged_rows(terms::Limit kind, int group, const Eigen::Vector3d& mask3, double limit,
                                          double gain, double range, double eps, bool soft, bool hard,
                                          double hard_limit) {
+  // What the soft term and the hard row share: ||e0||^2 and the sums of P_U' e0 (once per pair).
+  const double e0_squared = e0.squaredNorm();
+  hz.transpose_sums(e0, pair_sums);
   if (soft) {
     // Eq. 26-28 / 30-32 convexified (terms::add_averaged_soft), its Hessian terms accumulated:
     // rank-one parts as columns of Gsoft, Kronecker parts as per-axis coefficients, added to H
     // once for all pairs at the end of build_rows_and_soft.
     h_soft = true;
-    const terms::QuadraticModel qm = terms::averaged_soft_model(hz, kind, e0, limit, gain, range, eps, grad);
+    const terms::QuadraticModel qm =
+        terms::averaged_soft_model(hz, kind, e0_squared, pair_sums, limit, gain, range, eps, grad);
     if (qm.active) {
       f += qm.potential.d1 * grad;  // Eq. 27 / 31
       if (qm.rank1_kept > 0.0 && n_soft < Gsoft.cols()) Gsoft.col(n_soft++) = std::sqrt(qm.rank1_kept) * grad;
@@ -775,7 +784,7 @@ void Controller::Impl::add_averaged_rows(terms::Limit kind, int group, const Eig
     }
   }
   if (!hard || n_exp >= Aexp.rows()) return;
-  const double v = terms::linearised_average_distance(hz, e0, grad);
+  const double v = terms::linearised_average_distance(hz, e0_squared, pair_sums, grad);
   const bool collision = kind == terms::Limit::kCollision;
   Aexp.row(n_exp) = (collision ? -1.0 : 1.0) * grad.transpose();
   bexp(n_exp) = collision ? v - hard_limit * hard_limit : hard_limit * hard_limit - v;
@@ -1502,11 +1511,10 @@ bool Controller::Impl::solve_remembered_plain(int& iterations) {
     qp::dense::forward(Sg.data(), n, sg_inv.data(), nw, y.data());
     qp::dense::backward(Sg.data(), n, sg_inv.data(), nw, y.data());
     // U = Uunc - L^-T V y.
-    for (int i = 0; i < n; ++i) {
-      const double* v = &Vg(i, 0);
-      double acc = 0.0;
-      for (int k = 0; k < nw; ++k) acc += v[k] * y(k);
-      tg(i) = acc;
+    tg.setZero();  // member by member: independent sums (a dot product per row is latency-bound)
+    for (int k = 0; k < nw; ++k) {
+      const double yk = y(k);
+      for (int i = 0; i < n; ++i) tg(i) += Vg(i, k) * yk;
     }
     qp::dense::backward(Lh.data(), n, Lh_inv.data(), n, tg.data());
     U = Uunc - tg;
@@ -1746,13 +1754,8 @@ const StepOutput& Controller::step(const StepInput& in) {
     }
     // A.9-A.10 with the Kronecker structure: H = 2 (lambda alpha^2 T^2 G (x) I3 + gamma I),
     // f = 2 lambda alpha P_U' Lambda_1 w.
-    m.H.setZero();
     const double kc = 2.0 * lambda * alpha * alpha * T * T;
-    for (int a = 0; a < hu; ++a)
-      for (int b = 0; b < hu; ++b) {
-        const double g = kc * m.G(a, b);
-        for (int d = 0; d < 3; ++d) m.H(3 * a + d, 3 * b + d) = g;
-      }
+    m.H.noalias() = kc * m.G_kron;  // entry by entry kc G(a, b) on the blocks' diagonals, 0 elsewhere
     m.H.diagonal().array() += 2.0 * std::max(s.control_weight, 1e-8);
     for (int t = 0; t < hp; ++t) m.scratch3.col(t) = m.weight_mask(t) * m.w.col(t);
     m.hz.transpose_apply(m.scratch3, m.f, 2.0 * lambda * alpha, false);

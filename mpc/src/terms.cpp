@@ -43,6 +43,18 @@ void Horizon::transpose_apply(const Eigen::Ref<const Eigen::Matrix3Xd>& v, Eigen
   }
 }
 
+void Horizon::transpose_sums(const Eigen::Ref<const Eigen::Matrix3Xd>& v, Eigen::Ref<Eigen::VectorXd> out) const {
+  // transpose_apply's loops with the factor 1 and nothing to add to.
+  Eigen::Vector3d suffix = Eigen::Vector3d::Zero();
+  Eigen::Vector3d last = Eigen::Vector3d::Zero();
+  for (int t = hp - 1; t >= hu - 1; --t) last += (t - hu + 2) * v.col(t);
+  out.segment<3>(3 * (hu - 1)) = last;
+  for (int t = hp - 1; t >= 0; --t) {
+    suffix += v.col(t);
+    if (t < hu - 1) out.segment<3>(3 * t) = suffix;
+  }
+}
+
 void Horizon::add_kron_blocks(const Eigen::Ref<const Eigen::Matrix3Xd>& M, double scale,
                               Eigen::Ref<Eigen::MatrixXd> H, Eigen::Ref<Eigen::Matrix3Xd> suffix) const {
   // sum_t Lhat(t,s1) Lhat(t,s2) M_t: s1, s2 < Hu-1 -> suffix sum from max(s1, s2); with the last
@@ -114,26 +126,39 @@ Potential limit_potential(Limit kind, double delta, double limit, double gain, d
   return p;
 }
 
-double linearised_average_distance(const Horizon& h, const Eigen::Ref<const Eigen::Matrix3Xd>& e0,
+double linearised_average_distance(const Horizon& h, double squared_norm, const Eigen::Ref<const Eigen::VectorXd>& sums,
                                    Eigen::Ref<Eigen::VectorXd> grad) {
   // Eq. 24: ||P_X x_i - Y_j||^2 / Hp + (2/Hp) (P_X x_i - Y_j)' P_U U.
-  h.transpose_apply(e0, grad, 2.0 / h.hp, false);
-  return e0.squaredNorm() / h.hp;
+  grad = ((2.0 / h.hp) * h.period) * sums;
+  return squared_norm / h.hp;
+}
+
+double linearised_average_distance(const Horizon& h, const Eigen::Ref<const Eigen::Matrix3Xd>& e0,
+                                   Eigen::Ref<Eigen::VectorXd> grad) {
+  h.transpose_sums(e0, grad);
+  return linearised_average_distance(h, e0.squaredNorm(), grad, grad);
 }
 
 QuadraticModel averaged_soft_model(const Horizon& h, Limit kind, const Eigen::Ref<const Eigen::Matrix3Xd>& e0,
                                    double limit, double gain, double range, double eps,
                                    Eigen::Ref<Eigen::VectorXd> grad) {
+  h.transpose_sums(e0, grad);
+  return averaged_soft_model(h, kind, e0.squaredNorm(), grad, limit, gain, range, eps, grad);
+}
+
+QuadraticModel averaged_soft_model(const Horizon& h, Limit kind, double squared_norm,
+                                   const Eigen::Ref<const Eigen::VectorXd>& sums, double limit, double gain,
+                                   double range, double eps, Eigen::Ref<Eigen::VectorXd> grad) {
   QuadraticModel m;
   // Eq. 19 at U = 0.
-  m.delta = std::sqrt(e0.squaredNorm() / h.hp);
+  m.delta = std::sqrt(squared_norm / h.hp);
   m.potential = limit_potential(kind, m.delta, limit, gain, range, eps);
   if (m.potential.d1 == 0.0 && m.potential.d2 == 0.0) return m;
   m.active = true;
   const double delta = std::max(m.delta, 1e-9);
   // grad(delta) = P_U' e0 / (Hp delta); at delta = 0 any direction increases it: take x.
   if (m.delta > 1e-12) {
-    h.transpose_apply(e0, grad, 1.0 / (h.hp * delta), false);
+    grad = ((1.0 / (h.hp * delta)) * h.period) * sums;  // sums may be grad itself (elementwise)
   } else {
     grad.setZero();
     for (int s = 0; s < h.hu; ++s) grad(3 * s) = h.period * h.lhat.col(s).sum() / h.hp;

@@ -42,6 +42,15 @@ TEST(Horizon, MatchesDensePredictionMatricesOfA4) {
     Eigen::VectorXd out(3 * hu);
     h.transpose_apply(columns(v), out, 1.0, false);
     EXPECT_LT((out - PU.transpose() * v).norm(), 1e-12);
+    // The unscaled sums: P_U' v / T, and scaled by (scale T) equal to transpose_apply bit for bit
+    // (the controller computes them once per pair for the soft term and the hard row).
+    Eigen::VectorXd sums(3 * hu), scaled(3 * hu);
+    h.transpose_sums(columns(v), sums);
+    EXPECT_LT((h.period * sums - PU.transpose() * v).norm(), 1e-12);
+    for (double scale : {1.0, 2.0 / hp, 0.37}) {
+      h.transpose_apply(columns(v), scaled, scale, false);
+      EXPECT_EQ(Eigen::VectorXd((scale * h.period) * sums), scaled) << "scale " << scale;
+    }
     // sum_t (l_t l_t') (x) M_t against the dense product P_U' blockdiag(M_t) P_U / T^2.
     Eigen::Matrix3Xd M(3, 3 * hp), suffix(3, 3 * hp);
     Eigen::MatrixXd B = Eigen::MatrixXd::Zero(3 * hp, 3 * hp);

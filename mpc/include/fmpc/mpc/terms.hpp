@@ -29,6 +29,9 @@ struct Horizon {
   //! out (3 Hu) = P_U' v = T sum_t Lhat(t,s) v_t, v (3 x Hp). Adds to out when accumulate.
   void transpose_apply(const Eigen::Ref<const Eigen::Matrix3Xd>& v, Eigen::Ref<Eigen::VectorXd> out,
                        double scale, bool accumulate) const;
+  //! out (3 Hu) = sum_t Lhat(t,s) v_t, the sums of transpose_apply without any factor:
+  //! transpose_apply(v, out, scale, false) equals (scale * T) * these sums bit for bit.
+  void transpose_sums(const Eigen::Ref<const Eigen::Matrix3Xd>& v, Eigen::Ref<Eigen::VectorXd> out) const;
   //! H (3Hu x 3Hu) += scale * sum_t (Lhat(t,:)' Lhat(t,:)) (x) M_t, M (3 x 3Hp) the 3x3 blocks per
   //! step. Uses suffix sums over the steps (O(Hp + Hu^2) blocks), not the dense product.
   void add_kron_blocks(const Eigen::Ref<const Eigen::Matrix3Xd>& M, double scale,
@@ -100,6 +103,14 @@ int accumulate_per_step_soft(Limit kind, const Eigen::Vector3d& x0, const Eigen:
 //! Eq. 24: linearised squared average distance at U = 0: value (||e0||^2 / Hp) and gradient
 //! (2/Hp) P_U' e0 written into grad (3Hu).
 double linearised_average_distance(const Horizon& h, const Eigen::Ref<const Eigen::Matrix3Xd>& e0,
+                                   Eigen::Ref<Eigen::VectorXd> grad);
+
+//! The same two, bit for bit, from what they share: squared_norm = ||e0||^2 and
+//! sums = Horizon::transpose_sums(e0) (the controller computes them once per pair).
+QuadraticModel averaged_soft_model(const Horizon& h, Limit kind, double squared_norm,
+                                   const Eigen::Ref<const Eigen::VectorXd>& sums, double limit, double gain,
+                                   double range, double eps, Eigen::Ref<Eigen::VectorXd> grad);
+double linearised_average_distance(const Horizon& h, double squared_norm, const Eigen::Ref<const Eigen::VectorXd>& sums,
                                    Eigen::Ref<Eigen::VectorXd> grad);
 
 }  // namespace fmpc::terms
