@@ -238,7 +238,11 @@ struct Controller::Impl {
   int n_others = 0;
   Eigen::Matrix3Xd sumZ, w, Xlin, Xlin_cur, X, q, M, suffix, e0, scratch3;
   Eigen::VectorXd Ulin, Ulin_cur, U, Uunc, f, lb, ub, grad, pair_sums, fq, lbq, ubq, xq;
-  Eigen::MatrixXd H, Hq;
+  //! (3Hu x 3Hu) the QP's Hessian. With averaged soft terms only its lower triangle is brought up
+  //! to date on the fast path without a QP sink (all that the factorisation reads); the reference
+  //! path and the QP dump, which read it whole, get it mirrored (build_rows_and_soft).
+  Eigen::MatrixXd H;
+  Eigen::MatrixXd Hq;
   //! (3Hu x 3Hu) Cholesky factor of H in its lower triangle (strict upper triangle zero); our
   //! own kernels (fmpc/qp/cholesky.hpp): Eigen's LLT costs 1.5x more at this size (issue 4).
   Eigen::MatrixXd Lh;
@@ -251,7 +255,8 @@ struct Controller::Impl {
   int n_rows = 0;
   std::vector<ConnBlock> conn;
   int n_conn = 0;
-  Eigen::MatrixXd Aexp;         //!< (cap x 3Hu) explicit rows (Eq. 25, 29)
+  //! (cap x 3Hu) explicit rows (Eq. 25, 29), row-major: each row is read whole (checks, normals)
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Aexp;
   Eigen::MatrixXd Gsoft;        //!< (3Hu x cap) averaged soft terms: sqrt(rank1_kept) grad, one per pair
   int n_soft = 0;
   Eigen::Vector3d pp_soft = Eigen::Vector3d::Zero();  //!< their Kronecker coefficients per axis
@@ -433,7 +438,7 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   cell_a.assign(cap.others + s.max_obstacles + 8, Eigen::Vector2d::Zero());
   cell_b.assign(cap.others + s.max_obstacles + 8, 0.0);
   conn.resize(cap.conn_blocks);
-  Aexp = Eigen::MatrixXd::Zero(cap.explicit_rows, n);
+  Aexp.setZero(cap.explicit_rows, n);
   Gsoft = Eigen::MatrixXd::Zero(n, cap.others + s.max_obstacles + cap.links);  // one per pair, hard rows or not
   bexp = Eigen::VectorXd::Zero(cap.explicit_rows);
   exp_group.assign(cap.explicit_rows, 0);
@@ -741,8 +746,9 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
     hz.transpose_apply(q, f, 1.0, true);
   }
   // The averaged soft terms' Hessian parts (Eq. 28 / 32 convexified), all pairs at once: one
-  // rank-k update and one pass for the Kronecker part, on the lower triangle, then mirrored
-  // (per pair, 7 full rank-one updates and 7 passes cost 0.8 us more at Hp 15).
+  // rank-k update and one pass for the Kronecker part, on the lower triangle, then mirrored where
+  // the upper triangle is read (per pair, 7 full rank-one updates and 7 passes cost 0.8 us more
+  // at Hp 15).
   if (n_soft > 0 || pp_soft.any()) {
     h_soft = true;
     // Our kernel on contiguous columns (Eigen's per-column block expressions cost 1.4 us more).
@@ -754,8 +760,9 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
           const double l = hz.ltl(a, b);
           for (int d = 0; d < 3; ++d) h[static_cast<std::ptrdiff_t>(n) * (3 * b + d) + 3 * a + d] += pp_soft(d) * l;
         }
-    for (int j = 0; j < n; ++j)
-      for (int i = j + 1; i < n; ++i) h[static_cast<std::ptrdiff_t>(n) * i + j] = h[static_cast<std::ptrdiff_t>(n) * j + i];
+    if (!s.fast_path || sink)
+      for (int j = 0; j < n; ++j)
+        for (int i = j + 1; i < n; ++i) h[static_cast<std::ptrdiff_t>(n) * i + j] = h[static_cast<std::ptrdiff_t>(n) * j + i];
   }
 }
 
