@@ -1,6 +1,8 @@
 # fmpc::qp: the dense QP solver (Eigen only). fmpc::qp_io: the JSON-lines QP exchange format.
 add_library(fmpc_qp src/solver.cpp src/kkt.cpp src/cholesky.cpp)
 add_library(fmpc::qp ALIAS fmpc_qp)
+# The dense kernels' clones (plain and AVX2) must round alike: no fused multiply-add in either.
+set_source_files_properties(src/cholesky.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
 target_include_directories(fmpc_qp PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(fmpc_qp PUBLIC Eigen3::Eigen PRIVATE fmpc_warnings)
 

@@ -12,7 +12,6 @@
 #include <fmpc/qp/cholesky.hpp>
 #include <fmpc/qp/solver.hpp>
 
-#include <Eigen/Cholesky>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -244,7 +243,7 @@ struct Controller::Impl {
   Eigen::MatrixXd H;
   Eigen::MatrixXd Hq;
   //! (3Hu x 3Hu) Cholesky factor of H in its lower triangle (strict upper triangle zero); our
-  //! own kernels (fmpc/qp/cholesky.hpp): Eigen's LLT costs 1.5x more at this size (issue 4).
+  //! own kernels (fmpc/qp/cholesky.hpp): Eigen's LLT takes 1.7x as long at this size (issue 4).
   Eigen::MatrixXd Lh;
   Eigen::VectorXd Lh_inv;   //!< 1 / diag(Lh)
   bool factor_ok = false;   //!< Lh is the factor of this step's H
@@ -339,8 +338,10 @@ struct Controller::Impl {
   double row_value(int kind, int index, const Eigen::Ref<const Eigen::VectorXd>& Uv) const;
   int select(int kind, int index, int group);  //!< 1 if the row is new to the set
   bool overflow = false;
-  int add_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv, bool relaxed);
-  bool any_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv) const;  //!< as add_violated (plain), selecting nothing
+  //! dry: select nothing, return 1 at the first row that would be selected (0 if none).
+  int add_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv, bool relaxed, bool dry = false);
+  //! Whether add_violated(Uv, false) would select a row, selecting none (positions in X).
+  bool any_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv) { return add_violated(Uv, false, true) > 0; }
   bool solve_screened(bool relaxed, bool screen, int& iterations);
   void write_row(int r, int kind, int index);
   double dense_normal(int kind, int index, Eigen::Ref<Eigen::VectorXd> a) const;
@@ -1144,20 +1145,30 @@ int Controller::Impl::select(int kind, int index, int group) {
   return 1;
 }
 
-int Controller::Impl::add_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv, bool relaxed) {
+int Controller::Impl::add_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv, bool relaxed, bool dry) {
   // Every candidate row is checked at Uv (positions in X); violated ones join the solver's set.
-  // In the relaxed QP a row of a group that has a slack is satisfied up to that slack.
+  // In the relaxed QP a row of a group that has a slack is satisfied up to that slack. A dry run
+  // (the unconstrained optimum's check: the remembered-set path needs no rows) stops at the first.
   int violated = 0;
   auto allowed = [&](int group) {
     if (!relaxed || slot_of_group[group] < 0) return kRowTolerance;
     return kRowTolerance + std::max(0.0, xq(n + slot_of_group[group]));
   };
-  for (int i = 0; i < n_rows; ++i)
-    if (!step_in[i] && row_value(0, i, Uv) > allowed(rows[i].group)) violated += select(0, i, rows[i].group);
-  for (int i = 0; i < n_exp; ++i)
-    if (!exp_in[i] && row_value(1, i, Uv) > allowed(exp_group[i])) violated += select(1, i, exp_group[i]);
-  for (int i = 0; i < static_cast<int>(rate.size()); ++i)
-    if (!rate_in[i] && row_value(3, i, Uv) > allowed(rate_group)) violated += select(3, i, rate_group);
+  for (int i = 0; i < n_rows; ++i) {
+    if (step_in[i] || !(row_value(0, i, Uv) > allowed(rows[i].group))) continue;
+    if (dry) return 1;
+    violated += select(0, i, rows[i].group);
+  }
+  for (int i = 0; i < n_exp; ++i) {
+    if (exp_in[i] || !(row_value(1, i, Uv) > allowed(exp_group[i]))) continue;
+    if (dry) return 1;
+    violated += select(1, i, exp_group[i]);
+  }
+  for (int i = 0; i < static_cast<int>(rate.size()); ++i) {
+    if (rate_in[i] || !(row_value(3, i, Uv) > allowed(rate_group))) continue;
+    if (dry) return 1;
+    violated += select(3, i, rate_group);
+  }
   const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
   for (int bi = 0; bi < n_conn; ++bi) {
     const ConnBlock& b = conn[bi];
@@ -1173,28 +1184,12 @@ int Controller::Impl::add_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv, 
         worst = k;
       }
     }
-    if (worst >= 0) violated += select(2, bi * kNormals + worst, b.group);
+    if (worst >= 0) {
+      if (dry) return 1;
+      violated += select(2, bi * kNormals + worst, b.group);
+    }
   }
   return violated;
-}
-
-// Whether add_violated(Uv, false) would select a row (positions in X), without selecting any:
-// the unconstrained optimum's check, which the remembered-set path needs no rows for.
-bool Controller::Impl::any_violated(const Eigen::Ref<const Eigen::VectorXd>& Uv) const {
-  for (int i = 0; i < n_rows; ++i)
-    if (row_value(0, i, Uv) > kRowTolerance) return true;
-  for (int i = 0; i < n_exp; ++i)
-    if (row_value(1, i, Uv) > kRowTolerance) return true;
-  for (int i = 0; i < static_cast<int>(rate.size()); ++i)
-    if (row_value(3, i, Uv) > kRowTolerance) return true;
-  const double h = 0.5 * (s.connectivity.max_distance - s.collision.margin) * cos_beta;
-  for (int bi = 0; bi < n_conn; ++bi) {
-    const ConnBlock& b = conn[bi];
-    if ((X.col(b.t) - b.center).norm() <= h) continue;
-    for (int k = 0; k < kNormals; ++k)
-      if (row_value(2, bi * kNormals + k, Uv) > kRowTolerance) return true;
-  }
-  return false;
 }
 
 void Controller::Impl::clear_selection() {
@@ -1486,8 +1481,8 @@ bool Controller::Impl::solve_remembered_plain(int& iterations) {
   int computed = 0;  // members 0..computed-1 have their column of V (L^-1 normal) and residual
   const int ldv = static_cast<int>(Vg.cols());
   for (int round = 0; round < kGuessRounds; ++round) {
-    const int nw = static_cast<int>(gmem.size());
-    if (nw == 0 || nw > n) return false;
+    int nw = static_cast<int>(gmem.size());
+    if (nw > n) return false;
     // New members: normals as columns of V (row-major, so that one forward substitution serves
     // them all), residuals at the unconstrained optimum. Members kept from the last round keep
     // theirs (the factor is the same all step).
@@ -1506,17 +1501,36 @@ bool Controller::Impl::solve_remembered_plain(int& iterations) {
     }
     if (nw > computed) qp::dense::forward_rows(Lh.data(), n, Lh_inv.data(), n, &Vg(0, computed), nw - computed, ldv);
     computed = nw;
-    // S = V'V (lower triangle), accumulated row by row of V; then its Cholesky factor in place.
-    auto S = Sg.topLeftCorner(nw, nw);
-    qp::dense::gram_lower_rows(Vg.data(), ldv, n, nw, Sg.data(), n);
-    for (int k = 0; k < nw; ++k) tg(k) = S(k, k);
-    if (!qp::dense::cholesky(Sg.data(), n, Sg.data(), n, nw, sg_inv.data())) return false;
-    for (int k = 0; k < nw; ++k)
-      if (!(S(k, k) * S(k, k) > kPivot * tg(k))) return false;  // (nearly) dependent normals
+    // S = V'V (lower triangle), then its Cholesky factor in place. A member whose normal depends
+    // on the earlier members' (a pivot not above 1e-12 of its diagonal: a standing deadlock's
+    // rows on the held tail, or a full set of 3 Hu members) leaves: if its row is consistent with
+    // the rest it holds at the solution anyway (multiplier 0); if not, the primal check below
+    // finds it violated and the rounds go on (or the solver decides). Removing member k leaves
+    // the factor's columns before k valid (without row k), so the factorisation resumes at k.
+    if (nw > 0) qp::dense::gram_lower_rows(Vg.data(), ldv, n, nw, Sg.data(), n);
+    int first = 0;
+    while (nw > 0) {
+      // The first member whose pivot fails (nw if none); the columns after it are untouched S.
+      const int k = qp::dense::cholesky_prefix(Sg.data(), n, Sg.data(), n, nw, sg_inv.data(), first, kPivot);
+      if (k == nw) break;
+      // Member k leaves: its column of V and residual, its row and column of S and the factor.
+      qp::dense::remove_row_column_lower(Sg.data(), n, nw, k);
+      for (int j = k; j + 1 < nw; ++j) {
+        gmem[j] = gmem[j + 1];
+        rg(j) = rg(j + 1);
+        for (int i = 0; i < n; ++i) Vg(i, j) = Vg(i, j + 1);
+      }
+      gmem.pop_back();
+      computed = --nw;
+      first = k;
+      ++changes;
+    }
     auto y = yg.head(nw);
     y = rg.head(nw);
-    qp::dense::forward(Sg.data(), n, sg_inv.data(), nw, y.data());
-    qp::dense::backward(Sg.data(), n, sg_inv.data(), nw, y.data());
+    if (nw > 0) {
+      qp::dense::forward(Sg.data(), n, sg_inv.data(), nw, y.data());
+      qp::dense::backward(Sg.data(), n, sg_inv.data(), nw, y.data());
+    }
     // U = Uunc - L^-T V y.
     tg.setZero();  // member by member: independent sums (a dot product per row is latency-bound)
     for (int k = 0; k < nw; ++k) {
@@ -1529,7 +1543,7 @@ bool Controller::Impl::solve_remembered_plain(int& iterations) {
     hz.positions(x0_cache, U, X);
     // Dual: negative multipliers leave.
     bool changed = false;
-    const double dtol = kDualTol * (1.0 + y.cwiseAbs().maxCoeff());
+    const double dtol = kDualTol * (1.0 + (nw > 0 ? y.cwiseAbs().maxCoeff() : 0.0));
     int keep = 0;
     for (int k = 0; k < nw; ++k) {
       if (y(k) < -dtol) {

@@ -5,11 +5,13 @@
 
 namespace fmpc::qp::dense {
 
-// Each kernel is compiled twice, for the baseline (x86-64-v2: SSE4.2) and for AVX2, and the
-// loader picks the AVX2 one where the CPU has it (GCC function multi-versioning). AVX2 without
-// FMA: four doubles per instruction and the same roundings as the baseline (no fused
-// multiply-add), so results do not depend on the machine.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__SANITIZE_ADDRESS__)
+// Each kernel is compiled twice, for the build's target (the presets: x86-64-v2, SSE4.2) and for
+// AVX2, and the loader picks the AVX2 one where the CPU has it (GCC function multi-versioning,
+// an ifunc: x86-64 Linux with glibc only; not under the sanitizers). AVX2 without FMA, and this
+// file is compiled with -ffp-contract=off (qp/CMakeLists.txt), so no clone fuses a multiply and
+// an add: four doubles per instruction and the same roundings in both clones, whatever -march.
+#if defined(__x86_64__) && defined(__linux__) && defined(__GLIBC__) && defined(__GNUC__) && !defined(__clang__) && \
+    !defined(__SANITIZE_ADDRESS__) && !defined(__SANITIZE_THREAD__)
 #define FMPC_DENSE_KERNEL __attribute__((target_clones("avx2", "default")))
 #else
 #define FMPC_DENSE_KERNEL
@@ -38,11 +40,17 @@ inline void cholesky_update_block(const double* a, int lda, double* l, int ldl, 
 }
 }  // namespace
 
-FMPC_DENSE_KERNEL bool cholesky(const double* a, int lda, double* l, int ldl, int n, double* inv_diag) {
+bool cholesky(const double* a, int lda, double* l, int ldl, int n, double* inv_diag) {
+  return cholesky_prefix(a, lda, l, ldl, n, inv_diag) == n;
+}
+
+FMPC_DENSE_KERNEL int cholesky_prefix(const double* a, int lda, double* l, int ldl, int n, double* inv_diag,
+                                      int first, double relative_pivot) {
   // Left-looking (column by column): L(j:n, j) = (A(j:n, j) - L(j:n, 0:j) L(j, 0:j)') / L(j, j),
   // eight (then four, two, one) rows of column j at a time. In place is safe: column j of A is
   // read only by the block that overwrites it, before it does.
-  for (int j = 0; j < n; ++j) {
+  for (int j = first; j < n; ++j) {
+    const double ajj = a[static_cast<std::ptrdiff_t>(lda) * j + j];  // read before an in-place update
     int i = j;
     for (; i + 8 <= n; i += 8) cholesky_update_block<8>(a, lda, l, ldl, i, j);
     if (i + 4 <= n) {
@@ -56,14 +64,14 @@ FMPC_DENSE_KERNEL bool cholesky(const double* a, int lda, double* l, int ldl, in
     if (i < n) cholesky_update_block<1>(a, lda, l, ldl, i, j);
     double* cj = col(l, ldl, j);
     const double d = cj[j];
-    if (!(d > 0.0)) return false;
+    if (!(d > 0.0) || !(d > relative_pivot * ajj)) return j;
     const double r = std::sqrt(d);
     const double inv = 1.0 / r;
     cj[j] = r;
     inv_diag[j] = inv;
     for (int q = j + 1; q < n; ++q) cj[q] *= inv;
   }
-  return true;
+  return n;
 }
 
 FMPC_DENSE_KERNEL void forward(const double* l, int ldl, const double* inv_diag, int n, double* b) {
@@ -84,6 +92,18 @@ FMPC_DENSE_KERNEL void backward(const double* l, int ldl, const double* inv_diag
     const double xi = b[i] * inv_diag[i];
     b[i] = xi;
     for (int j = 0; j < i; ++j) b[j] -= l[static_cast<std::ptrdiff_t>(ldl) * j + i] * xi;
+  }
+}
+
+void remove_row_column_lower(double* m, int ldm, int n, int k) {
+  for (int c = 0; c < k; ++c) {
+    double* mc = col(m, ldm, c);
+    for (int i = k; i + 1 < n; ++i) mc[i] = mc[i + 1];
+  }
+  for (int c = k; c + 1 < n; ++c) {
+    double* mc = col(m, ldm, c);
+    const double* next = col(m, ldm, c + 1);
+    for (int i = c; i + 1 < n; ++i) mc[i] = next[i + 1];
   }
 }
 

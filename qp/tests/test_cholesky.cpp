@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <limits>
 #include <random>
+#include <vector>
 
 namespace fmpc::qp::test {
 namespace {
@@ -35,10 +36,13 @@ TEST(DenseCholesky, FactorsAgreeWithEigenAndReproduceTheMatrix) {
   for (int n = 1; n <= 64; ++n) {
     for (int rep = 0; rep < 4; ++rep) {
       const Eigen::MatrixXd A = random_spd(n, rng);
+      // Only the lower triangle may be read (the controller's H has a stale upper one): NaN above.
+      Eigen::MatrixXd Alow = A;
+      Alow.triangularView<Eigen::StrictlyUpper>().setConstant(std::numeric_limits<double>::quiet_NaN());
       const int ld = n + rep;  // leading dimension n, n+1, ...
       Eigen::MatrixXd store = Eigen::MatrixXd::Constant(ld, n, 7.0);  // 7: untouched marker
       Eigen::VectorXd inv(n);
-      ASSERT_TRUE(dense::cholesky(A.data(), n, store.data(), ld, n, inv.data())) << "n " << n;
+      ASSERT_TRUE(dense::cholesky(Alow.data(), n, store.data(), ld, n, inv.data())) << "n " << n;
       const Eigen::MatrixXd L = store.topRows(n).triangularView<Eigen::Lower>();
       for (int j = 0; j < n; ++j) ASSERT_DOUBLE_EQ(inv(j), 1.0 / L(j, j));
       // The strict upper triangle and the rows beyond n are not touched.
@@ -51,12 +55,13 @@ TEST(DenseCholesky, FactorsAgreeWithEigenAndReproduceTheMatrix) {
       const Eigen::LLT<Eigen::MatrixXd> llt(A);
       const Eigen::MatrixXd Le = llt.matrixL();
       EXPECT_LE((L - Le).norm(), 1e-10 * Le.norm()) << "n " << n;
-      // In place.
-      Eigen::MatrixXd inplace = A;
+      // In place, with the same leading dimension ld > n (as the controller factors S in place).
+      Eigen::MatrixXd inplace = Eigen::MatrixXd::Constant(ld, n, 7.0);
+      inplace.topRows(n) = Alow;
       Eigen::VectorXd inv2(n);
-      ASSERT_TRUE(dense::cholesky(inplace.data(), n, inplace.data(), n, n, inv2.data()));
+      ASSERT_TRUE(dense::cholesky(inplace.data(), ld, inplace.data(), ld, n, inv2.data()));
+      EXPECT_EQ(Eigen::MatrixXd(inplace.topRows(n).triangularView<Eigen::Lower>()), L);
       EXPECT_EQ(inv2, inv);
-      EXPECT_EQ(Eigen::MatrixXd(inplace.triangularView<Eigen::Lower>()), L);
     }
   }
 }
@@ -88,7 +93,7 @@ TEST(DenseCholesky, TriangularSolvesAgreeWithEigen) {
     dense::backward(store.data(), ld, inv, n, z.data());
     EXPECT_LE((A * z - b).norm(), 1e-10 * (1.0 + A.norm() * z.norm())) << "A z = b, n " << n;
     // Several right-hand sides by rows (row stride k + 2) equal the column-wise solves.
-    for (int k : {1, 2, 5, 12}) {
+    for (int k = 1; k <= 20; ++k) {  // every mix of the 8-, 4-, 2- and 1-wide blocks up to two 8s
       const int ldv = k + 2;
       Eigen::MatrixXd B = Eigen::MatrixXd::NullaryExpr(n, k, [&] { return u(rng); });
       std::vector<double> v(static_cast<size_t>(n) * ldv, -3.0);
@@ -98,7 +103,8 @@ TEST(DenseCholesky, TriangularSolvesAgreeWithEigen) {
       for (int c = 0; c < k; ++c) {
         Eigen::VectorXd col = B.col(c);
         dense::forward(store.data(), ld, inv, n, col.data());
-        for (int i = 0; i < n; ++i) ASSERT_NEAR(v[static_cast<size_t>(i) * ldv + c], col(i), 1e-12 * (1.0 + std::abs(col(i))));
+        // Bit for bit (same operations in the same order): kept columns equal recomputed ones.
+        for (int i = 0; i < n; ++i) ASSERT_EQ(v[static_cast<size_t>(i) * ldv + c], col(i)) << "n " << n << " k " << k;
       }
       for (int i = 0; i < n; ++i)
         for (int c = k; c < ldv; ++c) ASSERT_EQ(v[static_cast<size_t>(i) * ldv + c], -3.0);  // padding untouched
@@ -148,6 +154,47 @@ TEST(DenseCholesky, GramOfRowStoredColumnsIsVTransposeV) {
     }
 }
 
+TEST(DenseCholesky, PrefixResumesAfterADroppedDependentColumn) {
+  // The controller's use: factor a Gram matrix in place; at the first column whose pivot is not
+  // above 1e-12 of its diagonal, delete that row and column and resume at that column. The result
+  // must be the factor of the Gram matrix of the remaining columns, computed from scratch.
+  const std::uint64_t seed = test_seed(31);
+  std::printf("seed %llu (FMPC_TEST_SEED to replay)\n", static_cast<unsigned long long>(seed));
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 200; ++trial) {
+    const int rows = 12, k = 9, ld = 11;
+    Eigen::MatrixXd V = Eigen::MatrixXd::NullaryExpr(rows, k, [&] { return u(rng); });
+    // Columns 3 and 6 depend on earlier ones (sums of two), column 8 repeats column 0.
+    V.col(3) = V.col(1) - 0.5 * V.col(2);
+    V.col(6) = 2.0 * V.col(0) + V.col(4);
+    V.col(8) = V.col(0);
+    const Eigen::MatrixXd S = V.transpose() * V;
+    Eigen::MatrixXd F = Eigen::MatrixXd::Zero(ld, ld);
+    F.topLeftCorner(k, k) = S;
+    std::vector<int> members(k);
+    for (int j = 0; j < k; ++j) members[j] = j;
+    Eigen::VectorXd inv(k);
+    int nw = k, first = 0;
+    while (true) {
+      const int bad = dense::cholesky_prefix(F.data(), ld, F.data(), ld, nw, inv.data(), first, 1e-12);
+      if (bad == nw) break;
+      dense::remove_row_column_lower(F.data(), ld, nw, bad);
+      members.erase(members.begin() + bad);
+      --nw;
+      first = bad;
+    }
+    ASSERT_EQ(members, (std::vector<int>{0, 1, 2, 4, 5, 7})) << "trial " << trial;
+    Eigen::MatrixXd W(rows, nw);
+    for (int j = 0; j < nw; ++j) W.col(j) = V.col(members[j]);
+    const Eigen::MatrixXd Sw = W.transpose() * W;
+    const Eigen::MatrixXd Lw = Sw.llt().matrixL();
+    const Eigen::MatrixXd L = F.topLeftCorner(nw, nw).triangularView<Eigen::Lower>();
+    EXPECT_LE((L - Lw).norm(), 1e-10 * Lw.norm()) << "trial " << trial;
+    for (int j = 0; j < nw; ++j) EXPECT_DOUBLE_EQ(inv(j), 1.0 / L(j, j));
+  }
+}
+
 TEST(DenseCholesky, RejectsMatricesThatAreNotPositiveDefinite) {
   // Indefinite: eigenvalues 1 and -1.
   const double indefinite[4] = {0.0, 1.0, 1.0, 0.0};
@@ -162,8 +209,35 @@ TEST(DenseCholesky, RejectsMatricesThatAreNotPositiveDefinite) {
   EXPECT_FALSE(dense::cholesky(nan_diag, 2, l, 2, 2, inv));
   const double nan_off[4] = {1.0, nan, nan, 1.0};
   EXPECT_FALSE(dense::cholesky(nan_off, 2, l, 2, 2, inv));
+  // cholesky_prefix names the failing column, and the leading block's factor is right: a
+  // matrix whose column 3 (of 6) repeats column 1 fails at 3 (a dependent Gram matrix).
+  {
+    std::mt19937_64 g(test_seed(8));
+    std::uniform_real_distribution<double> u(-1.0, 1.0);
+    Eigen::MatrixXd V = Eigen::MatrixXd::NullaryExpr(9, 6, [&] { return u(g); });
+    V.col(3) = V.col(1);
+    const Eigen::MatrixXd S = V.transpose() * V;
+    Eigen::MatrixXd L = Eigen::MatrixXd::Zero(6, 6);
+    Eigen::VectorXd d(6);
+    const int ok = dense::cholesky_prefix(S.data(), 6, L.data(), 6, 6, d.data());
+    // Rounding may leave a tiny positive pivot at 3; then it fails no later (the next pivots are
+    // not all positive either, or the factor reproduces S): the caller's relative pivot test
+    // (controller) catches the tiny one.
+    EXPECT_LE(ok, 6);
+    if (ok < 6) {
+      EXPECT_EQ(ok, 3);
+    } else {
+      EXPECT_LT(L(3, 3) * L(3, 3), 1e-12 * S(3, 3));
+    }
+    const Eigen::MatrixXd L3 = L.topLeftCorner(3, 3).triangularView<Eigen::Lower>();
+    EXPECT_LE((L3 * L3.transpose() - S.topLeftCorner(3, 3)).norm(), 1e-13 * S.norm());
+    EXPECT_EQ(dense::cholesky_prefix(indefinite, 2, l, 2, 2, inv), 0);
+    EXPECT_EQ(dense::cholesky_prefix(singular, 2, l, 2, 2, inv), 1);
+  }
   // A random SPD matrix made indefinite by one negative eigenvalue, at several sizes.
-  std::mt19937_64 rng(test_seed(5));
+  const std::uint64_t seed = test_seed(5);
+  std::printf("seed %llu (FMPC_TEST_SEED to replay)\n", static_cast<unsigned long long>(seed));
+  std::mt19937_64 rng(seed);
   for (int n = 2; n <= 30; n += 7) {
     Eigen::MatrixXd A = random_spd(n, rng);
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A);

@@ -30,7 +30,8 @@ struct Horizon {
   void transpose_apply(const Eigen::Ref<const Eigen::Matrix3Xd>& v, Eigen::Ref<Eigen::VectorXd> out,
                        double scale, bool accumulate) const;
   //! out (3 Hu) = sum_t Lhat(t,s) v_t, the sums of transpose_apply without any factor:
-  //! transpose_apply(v, out, scale, false) equals (scale * T) * these sums bit for bit.
+  //! transpose_apply(v, out, scale, false) equals (scale * T) * these sums bit for bit. Hu <= Hp
+  //! (as the settings require).
   void transpose_sums(const Eigen::Ref<const Eigen::Matrix3Xd>& v, Eigen::Ref<Eigen::VectorXd> out) const;
   //! H (3Hu x 3Hu) += scale * sum_t (Lhat(t,:)' Lhat(t,:)) (x) M_t, M (3 x 3Hp) the 3x3 blocks per
   //! step. Uses suffix sums over the steps (O(Hp + Hu^2) blocks), not the dense product.
@@ -80,7 +81,7 @@ QuadraticModel add_averaged_soft(const Horizon& h, Limit kind, const Eigen::Ref<
                                  const Eigen::Vector3d& mask3, double limit, double gain, double range,
                                  double eps, Eigen::Ref<Eigen::MatrixXd> H, Eigen::Ref<Eigen::VectorXd> f,
                                  Eigen::Ref<Eigen::VectorXd> grad);
-//! The same model without adding it: the coefficients, and grad = grad(delta) at U = 0 (3Hu).
+//! The same model without adding it: the coefficients, and grad = grad(delta) at U = 0 (3Hu) when active (else unspecified).
 //! add_averaged_soft adds potential.d1 grad to f, rank1_kept grad grad' and
 //! pp_kept T^2 (Lhat'Lhat (x) diag(mask3)) / Hp to H; the controller accumulates those terms of
 //! several pairs and adds them at once (one rank-k update, one pass for the Kronecker part).
@@ -106,7 +107,8 @@ double linearised_average_distance(const Horizon& h, const Eigen::Ref<const Eige
                                    Eigen::Ref<Eigen::VectorXd> grad);
 
 //! The same two, bit for bit, from what they share: squared_norm = ||e0||^2 and
-//! sums = Horizon::transpose_sums(e0) (the controller computes them once per pair).
+//! sums = Horizon::transpose_sums(e0) (the controller computes them once per pair). sums may be
+//! grad itself. averaged_soft_model writes grad only when the model is active.
 QuadraticModel averaged_soft_model(const Horizon& h, Limit kind, double squared_norm,
                                    const Eigen::Ref<const Eigen::VectorXd>& sums, double limit, double gain,
                                    double range, double eps, Eigen::Ref<Eigen::VectorXd> grad);
