@@ -354,6 +354,7 @@ struct Controller::Impl {
     int index = 0;  //!< row index in its array, or the variable
   };
   std::vector<GuessMember> gmem;  //!< (capacity 3Hu) the working set
+  std::vector<GuessMember> gdropped;  //!< (capacity 3Hu) members dropped as dependent this round
   //! (3Hu x 3Hu) V = L^-1 N_W, one column per member (row-major: dense::forward_rows)
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> Vg;
   Eigen::MatrixXd Sg;             //!< (3Hu x 3Hu) Schur complement N_W' H^-1 N_W = V'V, then its factor
@@ -477,6 +478,7 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   warm_guess.reserve(n_max);
   row_scratch = Eigen::VectorXd::Zero(n);
   gmem.reserve(n);
+  gdropped.reserve(n);
   Vg.setZero(n, n);
   Sg = Eigen::MatrixXd::Zero(n, n);
   rg = yg = tg = sg_inv = Eigen::VectorXd::Zero(n);
@@ -1446,9 +1448,10 @@ bool Controller::Impl::recently_relaxed() const {
 // outside W satisfied (primal; stationarity and complementarity hold by construction). Rounds:
 // negative multipliers leave W, violated bounds and rows join it (kGuessRounds at most). Strict
 // tolerances (1e-10 on rows and bounds, 1e-9 relative on multipliers), tighter than the solver's
-// acceptance, so the answer is the plain path's to rounding. False if no remembered set,
-// dependent normals, or no convergence within the rounds: the solver decides (only U and X have
-// changed then, and every later path overwrites them).
+// acceptance, so the answer is the plain path's to rounding. A member whose normal depends on
+// the earlier ones leaves (below). False if no remembered plain set, a non-finite normal, a
+// violated member or dependent row, or no convergence within the rounds: the solver decides
+// (only U and X have changed then, and every later path overwrites them).
 bool Controller::Impl::solve_remembered_plain(int& iterations) {
   constexpr int kGuessRounds = 8;
   constexpr double kPrimalTol = 1e-10;
@@ -1501,19 +1504,26 @@ bool Controller::Impl::solve_remembered_plain(int& iterations) {
     }
     if (nw > computed) qp::dense::forward_rows(Lh.data(), n, Lh_inv.data(), n, &Vg(0, computed), nw - computed, ldv);
     computed = nw;
-    // S = V'V (lower triangle), then its Cholesky factor in place. A member whose normal depends
-    // on the earlier members' (a pivot not above 1e-12 of its diagonal: a standing deadlock's
-    // rows on the held tail, or a full set of 3 Hu members) leaves: if its row is consistent with
-    // the rest it holds at the solution anyway (multiplier 0); if not, the primal check below
-    // finds it violated and the rounds go on (or the solver decides). Removing member k leaves
-    // the factor's columns before k valid (without row k), so the factorisation resumes at k.
+    // S = V'V (lower triangle), then its Cholesky factor in place. In the first round, a member of
+    // the remembered set whose normal depends on the earlier members' (squared pivot L_kk^2 not
+    // above 1e-12 S_kk: a standing deadlock's rows on the held tail, where two rows of one
+    // direction span the rest) leaves: if its row is consistent with the rest it holds at the
+    // solution anyway (multiplier 0); if not, the primal check below finds it violated and ends
+    // the rounds. Removing member k leaves the factor's columns before k valid (without row k), so
+    // the factorisation resumes at k. In later rounds a dependent member ends them (the solver
+    // decides: dropping there made rounds that failed anyway longer, robust Hp 25 p99 3x).
     if (nw > 0) qp::dense::gram_lower_rows(Vg.data(), ldv, n, nw, Sg.data(), n);
+    for (int k = 0; k < nw; ++k)
+      if (!std::isfinite(Sg(k, k))) return false;  // a non-finite normal: the solver decides
+    gdropped.clear();
     int first = 0;
     while (nw > 0) {
       // The first member whose pivot fails (nw if none); the columns after it are untouched S.
       const int k = qp::dense::cholesky_prefix(Sg.data(), n, Sg.data(), n, nw, sg_inv.data(), first, kPivot);
       if (k == nw) break;
+      if (round > 0) return false;
       // Member k leaves: its column of V and residual, its row and column of S and the factor.
+      gdropped.push_back(gmem[k]);
       qp::dense::remove_row_column_lower(Sg.data(), n, nw, k);
       for (int j = k; j + 1 < nw; ++j) {
         gmem[j] = gmem[j + 1];
@@ -1561,9 +1571,18 @@ bool Controller::Impl::solve_remembered_plain(int& iterations) {
     gmem.resize(keep);
     computed = keep;
     // Primal: bounds, then every candidate row (members hold with equality, to rounding).
+    // A violated member (its equality missed beyond the tolerance: rounding of a nearly singular
+    // set), or a row just dropped as dependent that is violated (inconsistent with the others: it
+    // would be added and dropped again every round), ends the rounds: the solver decides.
+    bool stuck = false;
     auto join = [&](int kind, int index) {
       changed = true;
       ++changes;
+      auto same = [&](const GuessMember& g) { return g.kind == kind && g.index == index; };
+      if (std::any_of(gmem.begin(), gmem.end(), same) || std::any_of(gdropped.begin(), gdropped.end(), same)) {
+        stuck = true;
+        return;
+      }
       if (static_cast<int>(gmem.size()) < n) gmem.push_back({kind, index});
     };
     for (int i = 0; i < n; ++i) {
@@ -1591,6 +1610,7 @@ bool Controller::Impl::solve_remembered_plain(int& iterations) {
       }
       if (worst >= 0) join(2, bi * kNormals + worst);
     }
+    if (stuck) return false;
     if (!changed) {
       iterations += changes;
       // Remember this set for the next step (as remember_active does for the solver's).

@@ -195,6 +195,53 @@ TEST(DenseCholesky, PrefixResumesAfterADroppedDependentColumn) {
   }
 }
 
+TEST(DenseCholesky, RemoveRowColumnLowerShiftsTheLowerTriangleOnly) {
+  // Entry (i, j) of a 6 x 6 lower triangle holds 10 i + j; NaN above (never read or written).
+  const int n = 6, ld = 7;
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  for (int k = 0; k < n; ++k) {
+    Eigen::MatrixXd M = Eigen::MatrixXd::Constant(ld, n, nan);
+    for (int j = 0; j < n; ++j)
+      for (int i = j; i < n; ++i) M(i, j) = 10.0 * i + j;
+    dense::remove_row_column_lower(M.data(), ld, n, k);
+    auto old = [&](int i) { return i < k ? i : i + 1; };  // new index -> old index
+    for (int j = 0; j + 1 < n; ++j) {
+      for (int i = j; i + 1 < n; ++i) ASSERT_EQ(M(i, j), 10.0 * old(i) + old(j)) << "k " << k;
+      for (int i = 0; i < j; ++i) ASSERT_TRUE(std::isnan(M(i, j))) << "upper triangle written, k " << k;
+    }
+  }
+  // Two dependent columns in a row at the same position, and a zero column first: the resumed
+  // factorisation drops each in turn (down to nothing for a single zero column).
+  const std::uint64_t seed = test_seed(41);
+  std::printf("seed %llu (FMPC_TEST_SEED to replay)\n", static_cast<unsigned long long>(seed));
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  Eigen::MatrixXd V = Eigen::MatrixXd::NullaryExpr(8, 6, [&] { return u(rng); });
+  V.col(0).setZero();
+  V.col(3) = V.col(1) + V.col(2);
+  V.col(4) = V.col(1) - V.col(2);
+  Eigen::MatrixXd F = V.transpose() * V;
+  Eigen::VectorXd inv(6);
+  int nw = 6, first = 0;
+  std::vector<int> left = {0, 1, 2, 3, 4, 5}, dropped;
+  while (nw > 0) {
+    const int bad = dense::cholesky_prefix(F.data(), 6, F.data(), 6, nw, inv.data(), first, 1e-12);
+    if (bad == nw) break;
+    dense::remove_row_column_lower(F.data(), 6, nw, bad);
+    dropped.push_back(left[bad]);
+    left.erase(left.begin() + bad);
+    --nw;
+    first = bad;
+  }
+  EXPECT_EQ(dropped, (std::vector<int>{0, 3, 4}));
+  Eigen::MatrixXd W(8, nw);
+  for (int j = 0; j < nw; ++j) W.col(j) = V.col(left[j]);
+  const Eigen::MatrixXd Lw = Eigen::MatrixXd(W.transpose() * W).llt().matrixL();
+  EXPECT_LE((Eigen::MatrixXd(F.topLeftCorner(nw, nw).triangularView<Eigen::Lower>()) - Lw).norm(), 1e-10 * Lw.norm());
+  double zero = 0.0, l0 = 0.0, i0 = 0.0;
+  EXPECT_EQ(dense::cholesky_prefix(&zero, 1, &l0, 1, 1, &i0, 0, 1e-12), 0);
+}
+
 TEST(DenseCholesky, RejectsMatricesThatAreNotPositiveDefinite) {
   // Indefinite: eigenvalues 1 and -1.
   const double indefinite[4] = {0.0, 1.0, 1.0, 0.0};
@@ -223,7 +270,6 @@ TEST(DenseCholesky, RejectsMatricesThatAreNotPositiveDefinite) {
     // Rounding may leave a tiny positive pivot at 3; then it fails no later (the next pivots are
     // not all positive either, or the factor reproduces S): the caller's relative pivot test
     // (controller) catches the tiny one.
-    EXPECT_LE(ok, 6);
     if (ok < 6) {
       EXPECT_EQ(ok, 3);
     } else {

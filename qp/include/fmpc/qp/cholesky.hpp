@@ -40,8 +40,10 @@ void backward(const double* l, int ldl, const double* inv_diag, int n, double* b
 void forward_rows(const double* l, int ldl, const double* inv_diag, int n, double* v, int k, int ldv);
 
 //! Deletes row and column k of the lower triangle of the n x n matrix m (what follows moves up
-//! and left; row and column n-1 are left as they were). After cholesky_prefix() returned k, the
-//! columns before k stay the factor of the remaining rows and the factorisation can resume at k.
+//! and left; row and column n-1 are left as they were). After an in-place cholesky_prefix()
+//! returned k, the columns before k stay the factor of the remaining rows and the columns from k
+//! on the remaining matrix, so the factorisation can resume at k (out of place, a needs the same
+//! removal).
 void remove_row_column_lower(double* m, int ldm, int n, int k);
 
 //! Lower triangle of H (n x n) += G G', G (n x k) column-major: a rank-k update, each block of
