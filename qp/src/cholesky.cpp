@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstddef>
+#include <type_traits>
 
 namespace fmpc::qp::dense {
 
@@ -20,6 +21,24 @@ namespace fmpc::qp::dense {
 namespace {
 inline double* col(double* m, int ld, int j) { return m + static_cast<std::ptrdiff_t>(ld) * j; }
 inline const double* col(const double* m, int ld, int j) { return m + static_cast<std::ptrdiff_t>(ld) * j; }
+
+// Covers [begin, end) with consecutive blocks, 8 wide while they fit, then 4, 2 and 1: calls
+// block(std::integral_constant<int, W>{}, start) for each (W known at compile time, so that a
+// block's partial sums stay in registers). Inlined into each clone of the calling kernel.
+template <class Block>
+[[gnu::always_inline]] inline void for_blocks(int begin, int end, Block&& block) {
+  int i = begin;
+  for (; i + 8 <= end; i += 8) block(std::integral_constant<int, 8>{}, i);
+  if (i + 4 <= end) {
+    block(std::integral_constant<int, 4>{}, i);
+    i += 4;
+  }
+  if (i + 2 <= end) {
+    block(std::integral_constant<int, 2>{}, i);
+    i += 2;
+  }
+  if (i < end) block(std::integral_constant<int, 1>{}, i);
+}
 }  // namespace
 
 namespace {
@@ -51,17 +70,9 @@ FMPC_DENSE_KERNEL int cholesky_prefix(const double* a, int lda, double* l, int l
   // read only by the block that overwrites it, before it does.
   for (int j = first; j < n; ++j) {
     const double ajj = a[static_cast<std::ptrdiff_t>(lda) * j + j];  // read before an in-place update
-    int i = j;
-    for (; i + 8 <= n; i += 8) cholesky_update_block<8>(a, lda, l, ldl, i, j);
-    if (i + 4 <= n) {
-      cholesky_update_block<4>(a, lda, l, ldl, i, j);
-      i += 4;
-    }
-    if (i + 2 <= n) {
-      cholesky_update_block<2>(a, lda, l, ldl, i, j);
-      i += 2;
-    }
-    if (i < n) cholesky_update_block<1>(a, lda, l, ldl, i, j);
+    for_blocks(j, n, [&](auto w, int i) [[gnu::always_inline]] {
+      cholesky_update_block<decltype(w)::value>(a, lda, l, ldl, i, j);
+    });
     double* cj = col(l, ldl, j);
     const double d = cj[j];
     if (!(d > 0.0) || !(d > relative_pivot * ajj)) return j;
@@ -130,17 +141,9 @@ inline void forward_rows_block(const double* l, int ldl, const double* inv_diag,
 FMPC_DENSE_KERNEL void forward_rows(const double* l, int ldl, const double* inv_diag, int n, double* v, int k,
                                     int ldv) {
   // Row-oriented, eight (then four, two, one) right-hand sides at a time.
-  int c = 0;
-  for (; c + 8 <= k; c += 8) forward_rows_block<8>(l, ldl, inv_diag, n, v + c, ldv);
-  if (c + 4 <= k) {
-    forward_rows_block<4>(l, ldl, inv_diag, n, v + c, ldv);
-    c += 4;
-  }
-  if (c + 2 <= k) {
-    forward_rows_block<2>(l, ldl, inv_diag, n, v + c, ldv);
-    c += 2;
-  }
-  if (c < k) forward_rows_block<1>(l, ldl, inv_diag, n, v + c, ldv);
+  for_blocks(0, k, [&](auto w, int c) [[gnu::always_inline]] {
+    forward_rows_block<decltype(w)::value>(l, ldl, inv_diag, n, v + c, ldv);
+  });
 }
 
 namespace {
@@ -161,19 +164,10 @@ inline void rank_update_block(const double* g, int ldg, int k, double* h, int ld
 
 FMPC_DENSE_KERNEL void rank_update_lower(const double* g, int ldg, int n, int k, double* h, int ldh) {
   if (k <= 0) return;
-  for (int j = 0; j < n; ++j) {
-    int i = j;
-    for (; i + 8 <= n; i += 8) rank_update_block<8>(g, ldg, k, h, ldh, i, j);
-    if (i + 4 <= n) {
-      rank_update_block<4>(g, ldg, k, h, ldh, i, j);
-      i += 4;
-    }
-    if (i + 2 <= n) {
-      rank_update_block<2>(g, ldg, k, h, ldh, i, j);
-      i += 2;
-    }
-    if (i < n) rank_update_block<1>(g, ldg, k, h, ldh, i, j);
-  }
+  for (int j = 0; j < n; ++j)
+    for_blocks(j, n, [&](auto w, int i) [[gnu::always_inline]] {
+      rank_update_block<decltype(w)::value>(g, ldg, k, h, ldh, i, j);
+    });
 }
 
 namespace {
@@ -192,19 +186,8 @@ inline void gram_block(const double* v, int ldv, int n, int r0, int c, double* s
 }  // namespace
 
 FMPC_DENSE_KERNEL void gram_lower_rows(const double* v, int ldv, int n, int k, double* s, int lds) {
-  for (int c = 0; c < k; ++c) {
-    int r = c;
-    for (; r + 8 <= k; r += 8) gram_block<8>(v, ldv, n, r, c, s, lds);
-    if (r + 4 <= k) {
-      gram_block<4>(v, ldv, n, r, c, s, lds);
-      r += 4;
-    }
-    if (r + 2 <= k) {
-      gram_block<2>(v, ldv, n, r, c, s, lds);
-      r += 2;
-    }
-    if (r < k) gram_block<1>(v, ldv, n, r, c, s, lds);
-  }
+  for (int c = 0; c < k; ++c)
+    for_blocks(c, k, [&](auto w, int r) [[gnu::always_inline]] { gram_block<decltype(w)::value>(v, ldv, n, r, c, s, lds); });
 }
 
 }  // namespace fmpc::qp::dense
