@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <random>
@@ -34,6 +35,13 @@ struct Problem {
 inline std::uint64_t test_seed(std::uint64_t fallback) {
   if (const char* s = std::getenv("FMPC_TEST_SEED")) return std::strtoull(s, nullptr, 10);
   return fallback;
+}
+
+//! A generator seeded by test_seed(fallback), its seed printed (so that a failure can be replayed).
+inline std::mt19937_64 seeded_rng(std::uint64_t fallback) {
+  const std::uint64_t seed = test_seed(fallback);
+  std::printf("seed %llu (FMPC_TEST_SEED to replay)\n", static_cast<unsigned long long>(seed));
+  return std::mt19937_64(seed);
 }
 
 //! Random orthogonal matrix (n x n) from the QR factorisation of a Gaussian matrix.

@@ -17,25 +17,14 @@
 namespace fmpc::qp::test {
 namespace {
 
-// A random SPD matrix with condition number up to about 1e6 (eigenvalues 1e-3 .. 1e3).
-Eigen::MatrixXd random_spd(int n, std::mt19937_64& rng) {
-  std::uniform_real_distribution<double> u(-1.0, 1.0), e(-3.0, 3.0);
-  const Eigen::MatrixXd M = Eigen::MatrixXd::NullaryExpr(n, n, [&] { return u(rng); });
-  const Eigen::HouseholderQR<Eigen::MatrixXd> qr(M);
-  const Eigen::MatrixXd Q = qr.householderQ();
-  Eigen::VectorXd d(n);
-  for (int i = 0; i < n; ++i) d(i) = std::pow(10.0, e(rng));
-  Eigen::MatrixXd A = Q * d.asDiagonal() * Q.transpose();
-  return 0.5 * (A + A.transpose());
-}
+// Random SPD matrices: condition number 1e6, eigenvalues 1e-3 .. 1e3 (qp_oracle.hpp).
+constexpr double kCond = 1e6, kScale = 1e-3;
 
 TEST(DenseCholesky, FactorsAgreeWithEigenAndReproduceTheMatrix) {
-  const std::uint64_t seed = test_seed(20261214);
-  std::printf("seed %llu (FMPC_TEST_SEED to replay)\n", static_cast<unsigned long long>(seed));
-  std::mt19937_64 rng(seed);
+  std::mt19937_64 rng = seeded_rng(20261214);
   for (int n = 1; n <= 64; ++n) {
     for (int rep = 0; rep < 4; ++rep) {
-      const Eigen::MatrixXd A = random_spd(n, rng);
+      const Eigen::MatrixXd A = random_spd(n, kCond, kScale, rng);
       // Only the lower triangle may be read (the controller's H has a stale upper one): NaN above.
       Eigen::MatrixXd Alow = A;
       Alow.triangularView<Eigen::StrictlyUpper>().setConstant(std::numeric_limits<double>::quiet_NaN());
@@ -67,12 +56,10 @@ TEST(DenseCholesky, FactorsAgreeWithEigenAndReproduceTheMatrix) {
 }
 
 TEST(DenseCholesky, TriangularSolvesAgreeWithEigen) {
-  const std::uint64_t seed = test_seed(77);
-  std::printf("seed %llu (FMPC_TEST_SEED to replay)\n", static_cast<unsigned long long>(seed));
-  std::mt19937_64 rng(seed);
+  std::mt19937_64 rng = seeded_rng(77);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int n = 1; n <= 40; ++n) {
-    const Eigen::MatrixXd A = random_spd(n, rng);
+    const Eigen::MatrixXd A = random_spd(n, kCond, kScale, rng);
     const int ld = n + 3;
     Eigen::MatrixXd store = Eigen::MatrixXd::Zero(ld, n);
     Eigen::VectorXd invd(n);
@@ -113,9 +100,7 @@ TEST(DenseCholesky, TriangularSolvesAgreeWithEigen) {
 }
 
 TEST(DenseCholesky, RankUpdateAddsGGTransposeToTheLowerTriangleOnly) {
-  const std::uint64_t seed = test_seed(99);
-  std::printf("seed %llu (FMPC_TEST_SEED to replay)\n", static_cast<unsigned long long>(seed));
-  std::mt19937_64 rng(seed);
+  std::mt19937_64 rng = seeded_rng(99);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int n = 1; n <= 33; n += 4)
     for (int k = 0; k <= 9; ++k) {
@@ -134,9 +119,7 @@ TEST(DenseCholesky, RankUpdateAddsGGTransposeToTheLowerTriangleOnly) {
 }
 
 TEST(DenseCholesky, GramOfRowStoredColumnsIsVTransposeV) {
-  const std::uint64_t seed = test_seed(123);
-  std::printf("seed %llu (FMPC_TEST_SEED to replay)\n", static_cast<unsigned long long>(seed));
-  std::mt19937_64 rng(seed);
+  std::mt19937_64 rng = seeded_rng(123);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int n = 1; n <= 31; n += 3)
     for (int k = 1; k <= 19; ++k) {
@@ -158,9 +141,7 @@ TEST(DenseCholesky, PrefixResumesAfterADroppedDependentColumn) {
   // The controller's use: factor a Gram matrix in place; at the first column whose pivot is not
   // above 1e-12 of its diagonal, delete that row and column and resume at that column. The result
   // must be the factor of the Gram matrix of the remaining columns, computed from scratch.
-  const std::uint64_t seed = test_seed(31);
-  std::printf("seed %llu (FMPC_TEST_SEED to replay)\n", static_cast<unsigned long long>(seed));
-  std::mt19937_64 rng(seed);
+  std::mt19937_64 rng = seeded_rng(31);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int trial = 0; trial < 200; ++trial) {
     const int rows = 12, k = 9, ld = 11;
@@ -212,9 +193,7 @@ TEST(DenseCholesky, RemoveRowColumnLowerShiftsTheLowerTriangleOnly) {
   }
   // Two dependent columns in a row at the same position, and a zero column first: the resumed
   // factorisation drops each in turn (down to nothing for a single zero column).
-  const std::uint64_t seed = test_seed(41);
-  std::printf("seed %llu (FMPC_TEST_SEED to replay)\n", static_cast<unsigned long long>(seed));
-  std::mt19937_64 rng(seed);
+  std::mt19937_64 rng = seeded_rng(41);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   Eigen::MatrixXd V = Eigen::MatrixXd::NullaryExpr(8, 6, [&] { return u(rng); });
   V.col(0).setZero();
@@ -259,7 +238,7 @@ TEST(DenseCholesky, RejectsMatricesThatAreNotPositiveDefinite) {
   // cholesky_prefix names the failing column, and the leading block's factor is right: a
   // matrix whose column 3 (of 6) repeats column 1 fails at 3 (a dependent Gram matrix).
   {
-    std::mt19937_64 g(test_seed(8));
+    std::mt19937_64 g = seeded_rng(8);
     std::uniform_real_distribution<double> u(-1.0, 1.0);
     Eigen::MatrixXd V = Eigen::MatrixXd::NullaryExpr(9, 6, [&] { return u(g); });
     V.col(3) = V.col(1);
@@ -281,11 +260,9 @@ TEST(DenseCholesky, RejectsMatricesThatAreNotPositiveDefinite) {
     EXPECT_EQ(dense::cholesky_prefix(singular, 2, l, 2, 2, inv), 1);
   }
   // A random SPD matrix made indefinite by one negative eigenvalue, at several sizes.
-  const std::uint64_t seed = test_seed(5);
-  std::printf("seed %llu (FMPC_TEST_SEED to replay)\n", static_cast<unsigned long long>(seed));
-  std::mt19937_64 rng(seed);
+  std::mt19937_64 rng = seeded_rng(5);
   for (int n = 2; n <= 30; n += 7) {
-    Eigen::MatrixXd A = random_spd(n, rng);
+    Eigen::MatrixXd A = random_spd(n, kCond, kScale, rng);
     const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(A);
     A -= 2.0 * es.eigenvalues()(0) * es.eigenvectors().col(0) * es.eigenvectors().col(0).transpose();
     Eigen::MatrixXd L = Eigen::MatrixXd::Zero(n, n);

@@ -15,9 +15,7 @@ namespace {
 constexpr int kRandomProblems = 10000;
 
 TEST(QpSolver, RandomKktResiduals) {
-  const std::uint64_t seed = test_seed(20261213);
-  std::printf("seed %llu (FMPC_TEST_SEED to replay)\n", static_cast<unsigned long long>(seed));
-  std::mt19937_64 rng(seed);
+  std::mt19937_64 rng = seeded_rng(20261213);
   std::uniform_int_distribution<int> nd(1, 60), md(0, 200);
   std::uniform_real_distribution<double> uni(0.0, 1.0);
   Solver solver(60, 200);
