@@ -13,6 +13,7 @@
 #include <cmath>
 #include <limits>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 namespace fmpc::qp {
@@ -35,6 +36,15 @@ void Settings::validate() const {
   if (!(std::isfinite(tolerance) && tolerance > 0.0 && tolerance < 1e-2))
     throw std::invalid_argument("qp settings: tolerance " + std::to_string(tolerance) +
                                 " should be in (0, 1e-2)");
+  if (guess_rounds < 0)
+    throw std::invalid_argument("qp settings: guess_rounds " + std::to_string(guess_rounds) + " should be >= 0");
+  const std::pair<const char*, double> small[] = {{"guess_primal_tolerance", guess_primal_tolerance},
+                                                  {"guess_dual_tolerance", guess_dual_tolerance},
+                                                  {"guess_pivot", guess_pivot}};
+  for (const auto& [name, value] : small)
+    if (!(std::isfinite(value) && value > 0.0 && value < 1e-2))
+      throw std::invalid_argument(std::string("qp settings: ") + name + " " + std::to_string(value) +
+                                  " should be in (0, 1e-2)");
 }
 
 namespace {

@@ -46,6 +46,13 @@ const char* to_string(Status status);
 struct Settings {
   int max_iterations = 0;        //!< active-set changes per solve; 0 means 5 * (n + m) + 10
   double tolerance = 1e-9;       //!< primal feasibility and dual-sign tolerance (relative to row scale)
+  // Guessed working sets (WorkingSet, working_set.hpp: the solver's warm start from
+  // set_warm_start() and the controller's remembered sets). Stricter than `tolerance`, so that an
+  // accepted guess is the dual method's optimum to rounding.
+  int guess_rounds = 8;                  //!< primal-dual rounds before the guess is given up
+  double guess_primal_tolerance = 1e-10; //!< rows and bounds, relative to 1 + |b| (rows: as the source scales them)
+  double guess_dual_tolerance = 1e-9;    //!< multipliers, relative to 1 + max |y|
+  double guess_pivot = 1e-12;            //!< a Schur pivot L_kk^2 not above this times S_kk: dependent member
   //! Throws std::invalid_argument naming the field and its value.
   void validate() const;
 };

@@ -1,0 +1,132 @@
+// What a step knows of the others and where it wants to be: neighbour predictions (Eq. 13,
+// shifted shared plans, static neighbours of Sec. 4.1.1), the reference (Eq. 11-17 or Eq. 33),
+// the adaptive weight (Eq. 34), the right-hand rule, and the cost's H and f (A.9-A.10).
+#include "impl.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace fmpc {
+
+using namespace controller;
+
+// Neighbour predictions: Eq. 13 (first_input), shifted shared plans (plan), static (Sec. 4.1.1).
+void Controller::Impl::gather(const StepInput& in) {
+  n_others = 0;
+  const int cap = static_cast<int>(others.size());
+  const bool distributed = s.architecture == Architecture::kDistributed;
+  for (const AgentMessage& msg : in.messages) {
+    if (msg.id == model.agent_id || n_others >= cap) continue;
+    bool duplicate = false;
+    for (int o = 0; o < n_others; ++o) duplicate |= others[o].id == msg.id;
+    if (duplicate) continue;
+    Other& o = others[n_others];
+    o.id = msg.id;
+    o.neighbour = -1;
+    for (size_t a = 0; a < model.fm.neighbours.size(); ++a)
+      if (model.fm.neighbours[a].id == msg.id) o.neighbour = static_cast<int>(a);
+    const int len = std::clamp<int>(msg.plan_length, 0, kMaxHorizon);
+    o.has_plan = distributed && len > 0;
+    o.plan_stamp = msg.plan_stamp;
+    auto plan_at = [&](long idx) -> const Eigen::Vector3d& { return msg.plan[std::clamp<long>(idx, 0, len - 1)]; };
+    // Position now: extrapolate a stale position along the plan.
+    o.now = msg.position;
+    if (len > 0 && msg.stamp < in.time - 1e-9) {
+      const long stale = std::lround((in.time - msg.stamp) / T);
+      const long offset = std::lround((msg.stamp - msg.plan_stamp) / T);
+      for (long k = 0; k < stale; ++k) o.now += T * plan_at(offset + k);
+    }
+    if (!o.now.allFinite()) continue;
+    if (o.has_plan && s.neighbour_prediction == NeighbourPrediction::kPlan) {
+      const long shift = std::lround((in.time - msg.plan_stamp) / T);
+      Eigen::Vector3d x = o.now;
+      for (int t = 0; t < hp; ++t) {
+        x += T * plan_at(shift + t);
+        o.Y.col(t) = x;
+      }
+    } else if (o.has_plan) {
+      // Eq. 13: the latest received first input u_j*(k-1|k-1) held over the horizon.
+      for (int t = 0; t < hp; ++t) o.Y.col(t) = o.now + (t + 1) * T * msg.plan[0];
+    } else {
+      for (int t = 0; t < hp; ++t) o.Y.col(t) = o.now;  // Sec. 4.1.1: static neighbour
+    }
+    if (!o.Y.allFinite()) continue;
+    o.avoid = model.plane_distance(o.now, in.position) <= s.collision.sensing_radius;
+    ++n_others;
+  }
+  for (const SensedAgent& a : in.sensed) {
+    if (a.id == model.agent_id || n_others >= cap || !a.position.allFinite()) continue;
+    bool known = false;
+    for (int o = 0; o < n_others; ++o) known |= others[o].id == a.id;
+    if (known) continue;
+    if (model.plane_distance(a.position, in.position) > s.collision.sensing_radius) continue;
+    Other& o = others[n_others++];
+    o.id = a.id;
+    o.neighbour = -1;
+    o.has_plan = false;
+    o.avoid = true;
+    o.now = a.position;
+    for (int t = 0; t < hp; ++t) o.Y.col(t) = a.position;
+  }
+}
+
+double Controller::Impl::reference_and_cost(const StepInput& in, const Eigen::Vector3d& x0) {
+  // Reference: Eq. 11-17 (dynamic) or Eq. 33 (predefined); w = constant part of z_i - r_i.
+  const Eigen::Vector3d zi = x0 - model.fm.displacement;  // Eq. 2
+  int N = 0;
+  Eigen::Vector3d sum_now = Eigen::Vector3d::Zero();
+  sumZ.setZero();
+  for (int i = 0; i < n_others; ++i) {
+    const Other& o = others[i];
+    if (o.neighbour < 0) continue;
+    const Eigen::Vector3d& dj = model.fm.neighbours[o.neighbour].displacement;
+    for (int t = 0; t < hp; ++t) sumZ.col(t) += o.Y.col(t) - dj;  // z_j = x_j - d_j (Eq. 21)
+    sum_now += o.now - dj;
+    ++N;
+  }
+  double alpha;
+  Eigen::Vector3d ref_now;
+  if (s.reference == ReferenceKind::kDynamic) {
+    // Eq. 16-17: R = Q + S U with S = P_U/(N+1), so z_i - r_i = (N/(N+1)) (P_X z_i + P_U U) - sum_j z_j/(N+1).
+    alpha = static_cast<double>(N) / (N + 1);
+    for (int t = 0; t < hp; ++t) w.col(t) = alpha * zi - sumZ.col(t) / (N + 1);
+    ref_now = (zi + sum_now) / (N + 1);
+  } else {
+    // Eq. 33 reference, S = 0 (A.6-A.7).
+    alpha = 1.0;
+    const auto& R = model.fm.predefined_reference;
+    const long k = std::max(0L, std::lround(in.time / T));
+    const long last = static_cast<long>(R.size()) - 1;
+    for (int t = 0; t < hp; ++t) w.col(t) = zi - R[std::min(k + t + 1, last)];
+    ref_now = R[std::min(k, last)];
+  }
+  const double e = (zi - ref_now).norm();
+  // Eq. 34: adaptive consensus weight.
+  double lambda = s.consensus_weight.max;
+  if (s.consensus_weight.min != s.consensus_weight.max) {
+    const double er = s.consensus_weight.error_threshold;
+    lambda = e < er ? s.consensus_weight.max - (s.consensus_weight.max - s.consensus_weight.min) / er * e
+                    : s.consensus_weight.min;
+  }
+  // Right-hand-rule deadlock breaking (robust): shift the reference to the right of the way to it.
+  if (s.deadlock.enabled) {
+    double dmin = kInf;
+    for (int i = 0; i < n_others; ++i)
+      if (others[i].avoid) dmin = std::min(dmin, model.plane_distance(others[i].now, x0));
+    if (dmin < s.collision.safety_distance + s.deadlock.activation_range && e > s.deadlock.error_threshold) {
+      const Eigen::Vector3d v = ref_now - zi;
+      const Eigen::Vector3d shift = s.deadlock.shift * Eigen::Vector3d(v.y(), -v.x(), 0.0);
+      w.colwise() -= shift;
+    }
+  }
+  // A.9-A.10 with the Kronecker structure: H = 2 (lambda alpha^2 T^2 G (x) I3 + gamma I),
+  // f = 2 lambda alpha P_U' Lambda_1 w.
+  const double kc = 2.0 * lambda * alpha * alpha * T * T;
+  H.noalias() = kc * model.G_kron;  // entry by entry kc G(a, b) on the blocks' diagonals, 0 elsewhere
+  H.diagonal().array() += 2.0 * std::max(s.control_weight, 1e-8);
+  for (int t = 0; t < hp; ++t) scratch3.col(t) = model.weight_mask(t) * w.col(t);
+  hz.transpose_apply(scratch3, f, 2.0 * lambda * alpha, false);
+  return kc;
+}
+
+}  // namespace fmpc
