@@ -190,4 +190,48 @@ FMPC_DENSE_KERNEL void gram_lower_rows(const double* v, int ldv, int n, int k, d
     for_blocks(c, k, [&](auto w, int r) [[gnu::always_inline]] { gram_block<decltype(w)::value>(v, ldv, n, r, c, s, lds); });
 }
 
+namespace {
+// Rows [i0, i0 + W) of y = A x, the W sums in registers over the columns.
+template <int W>
+inline void multiply_block(const double* a, int lda, int cols, const double* x, double* y, int i0) {
+  double acc[W] = {};
+  for (int c = 0; c < cols; ++c) {
+    const double* ac = a + static_cast<std::ptrdiff_t>(lda) * c + i0;
+    const double xc = x[c];
+    for (int r = 0; r < W; ++r) acc[r] += ac[r] * xc;
+  }
+  for (int r = 0; r < W; ++r) y[i0 + r] = acc[r];
+}
+// Columns [c0, c0 + W) of y = A' x: W dot products with x at once (independent chains).
+template <int W>
+inline void multiply_transposed_block(const double* a, int lda, int rows, const double* x, double* y, int c0) {
+  double acc[W] = {};
+  for (int i = 0; i < rows; ++i) {
+    const double xi = x[i];
+    for (int c = 0; c < W; ++c) acc[c] += a[static_cast<std::ptrdiff_t>(lda) * (c0 + c) + i] * xi;
+  }
+  for (int c = 0; c < W; ++c) y[c0 + c] = acc[c];
+}
+}  // namespace
+
+FMPC_DENSE_KERNEL void multiply(const double* a, int lda, int rows, int cols, const double* x, double* y) {
+  for_blocks(0, rows, [&](auto w, int i) [[gnu::always_inline]] {
+    multiply_block<decltype(w)::value>(a, lda, cols, x, y, i);
+  });
+}
+
+FMPC_DENSE_KERNEL void multiply_transposed(const double* a, int lda, int rows, int cols, const double* x, double* y) {
+  for_blocks(0, cols, [&](auto w, int c) [[gnu::always_inline]] {
+    multiply_transposed_block<decltype(w)::value>(a, lda, rows, x, y, c);
+  });
+}
+
+FMPC_DENSE_KERNEL void rank_one_sub(double* a, int lda, int rows, int cols, const double* u, const double* v) {
+  for (int c = 0; c < cols; ++c) {
+    double* ac = a + static_cast<std::ptrdiff_t>(lda) * c;
+    const double vc = v[c];
+    for (int i = 0; i < rows; ++i) ac[i] -= u[i] * vc;
+  }
+}
+
 }  // namespace fmpc::qp::dense

@@ -5,10 +5,10 @@
 //   lower bound i   (id m + i,     0 <= i < n):  n =  e_i,  c =  lb_i
 //   upper bound i   (id m + n + i, 0 <= i < n):  n = -e_i,  c = -ub_i
 // and the multipliers u of the active ones satisfy H x + f = N u, u >= 0.
+#include <fmpc/qp/cholesky.hpp>
 #include <fmpc/qp/solver.hpp>
 #include <fmpc/qp/working_set.hpp>
 
-#include <Eigen/Cholesky>
 #include <algorithm>
 #include <cstring>
 #include <cmath>
@@ -147,6 +147,19 @@ struct Solver::Impl {
     warm.reserve(static_cast<size_t>(nmax));
   }
 
+  // ---- dense kernels on the workspace (qp::dense, column-major, leading dimension max_n) ----
+  int ld() const { return max_n; }
+  //! y (rows) = A x for the current problem's A (m x n).
+  void a_times(const double* xv, double* y) const {
+    dense::multiply(A_->data(), static_cast<int>(A_->outerStride()), m, n, xv, y);
+  }
+  //! y (n) += J(:, c0..c0+k) v (k).
+  void add_j_times(int c0, int k, const double* v, double* y) {
+    if (k <= 0) return;
+    dense::multiply(J.data() + static_cast<std::ptrdiff_t>(ld()) * c0, ld(), n, k, v, tmp.data());
+    for (int i = 0; i < n; ++i) y[i] += tmp(i);
+  }
+
   // ---- guessed working sets ----
   //! The rows of A as a RowSource for the working-set routine: normals on demand (a row of A),
   //! the check at x scaled by the row's norm as the dual method's (choose()).
@@ -160,7 +173,7 @@ struct Solver::Impl {
       const int n = im.n, m = im.m;
       if (m == 0) return;
       const Eigen::Map<const VectorXd> xv(xp, n);
-      im.s.head(m).noalias() = (*im.A_) * xv;
+      im.a_times(xp, im.s.data());
       const double xinf = xv.lpNorm<Eigen::Infinity>();
       for (int j = 0; j < m; ++j) {
         const double bj = (*im.b_)(j);
@@ -223,7 +236,7 @@ struct Solver::Impl {
   void compute_d(int id) {
     if (id < m) {
       tmp.head(n) = -A_->row(id).transpose();
-      d.head(n).noalias() = J.topLeftCorner(n, n).transpose() * tmp.head(n);
+      dense::multiply_transposed(J.data(), ld(), n, n, tmp.data(), d.data());
     } else if (id < m + n) {
       d.head(n) = J.row(id - m).head(n).transpose();
     } else {
@@ -279,8 +292,11 @@ struct Solver::Impl {
       tmp.head(len) = d.segment(q, len);
       tmp(0) -= beta;  // v = d2 - beta e_1, P = I - 2 v v' / v'v, P d2 = beta e_1
       const double vtv = tmp.head(len).squaredNorm();
-      z.head(n).noalias() = J.block(0, q, n, len) * tmp.head(len);
-      J.block(0, q, n, len).noalias() -= (2.0 / vtv) * z.head(n) * tmp.head(len).transpose();
+      double* j2 = J.data() + static_cast<std::ptrdiff_t>(ld()) * q;
+      dense::multiply(j2, ld(), n, len, tmp.data(), z.data());
+      const double scale = 2.0 / vtv;
+      for (int i = 0; i < n; ++i) z(i) *= scale;
+      dense::rank_one_sub(j2, ld(), n, len, z.data(), tmp.data());
       d(q) = beta;
     }
     R.col(q).head(q + 1) = d.head(q + 1);
@@ -329,7 +345,7 @@ struct Solver::Impl {
     if (q == 0) return;
     for (int j = 0; j < q; ++j) r(j) = rhs(act[static_cast<size_t>(j)]) - normal_dot(act[static_cast<size_t>(j)], x);
     for (int j = 0; j < q; ++j) r(j) = (r(j) - R.col(j).head(j).dot(r.head(j))) / R(j, j);
-    x.head(n).noalias() += J.topLeftCorner(n, q) * r.head(q);
+    add_j_times(0, q, r.data(), x.data());
     for (int j = q - 1; j >= 0; --j) {
       r(j) /= R(j, j);
       if (j > 0) r.head(j) -= r(j) * R.col(j).head(j);
@@ -342,7 +358,7 @@ struct Solver::Impl {
   int choose(bool s_current) {
     const double tol = settings.tolerance;
     const double xinf = x.head(n).lpNorm<Eigen::Infinity>();
-    if (m > 0 && !s_current) s.head(m).noalias() = (*A_) * x.head(n);
+    if (m > 0 && !s_current) a_times(x.data(), s.data());
     int p = -1;
     double best = 0.0;
     const VecRef& b = *b_;
@@ -421,7 +437,7 @@ struct Solver::Impl {
       if (kmin < 0) {
         u.head(q) = r.head(q);
         x.head(n) = x0.head(n);
-        x.head(n).noalias() += J.topLeftCorner(n, q) * z.head(q);
+        add_j_times(0, q, z.data(), x.data());
         return;
       }
       drop(kmin);
@@ -486,16 +502,14 @@ struct Solver::Impl {
     for (int j = 0; j < nn; ++j)
       for (int i = j + 1; i < nn; ++i)
         if (std::abs(H(i, j) - H(j, i)) > kSymmetry * hmax) return Status::kInvalidInput;
-    // Cholesky H = L L' in place (Eigen's LLT on the workspace block: no allocation).
+    // Cholesky H = L L' in place (qp::dense). A pivot L_jj^2 not above kPivot H_jj (or not > 0)
+    // means numerically singular or indefinite.
     auto Lb = L.topLeftCorner(nn, nn);
     Lb.triangularView<Eigen::Lower>() = H.triangularView<Eigen::Lower>();
-    Eigen::LLT<Eigen::Ref<MatrixXd>> llt(Lb);
-    if (llt.info() != Eigen::Success) return Status::kNonConvex;
-    // Pivot L_jj^2 tiny relative to H_jj: numerically singular.
     for (int j = 0; j < nn; ++j)
-      if (!(H(j, j) > 0.0) || !(L(j, j) * L(j, j) > kPivot * H(j, j))) return Status::kNonConvex;
+      if (!(H(j, j) > 0.0)) return Status::kNonConvex;
+    if (dense::cholesky_prefix(L.data(), ld(), L.data(), ld(), nn, l_inv.data(), 0, kPivot) != nn) return Status::kNonConvex;
     for (int j = 0; j < nn; ++j) L.col(j).head(j).setZero();
-    for (int j = 0; j < nn; ++j) l_inv(j) = 1.0 / L(j, j);
     n = nn;
     j0_ready = false;
     return Status::kOptimal;
@@ -535,9 +549,13 @@ struct Solver::Impl {
   //! J0 = L^-T (upper triangular): solves L' J0 = I. Done lazily, when the first constraint of
   //! a solve is added: a solve whose unconstrained optimum is feasible needs only L.
   void invert_factor() {
-    auto Jb = J0.topLeftCorner(n, n);
-    Jb.setIdentity();
-    L.topLeftCorner(n, n).triangularView<Eigen::Lower>().transpose().solveInPlace(Jb);
+    // Column j of L^-T (upper triangular) depends only on the leading (j+1) x (j+1) block of L.
+    J0.topLeftCorner(n, n).setZero();
+    for (int j = 0; j < n; ++j) {
+      double* cj = J0.col(j).data();
+      cj[j] = 1.0;
+      dense::backward(L.data(), ld(), l_inv.data(), j + 1, cj);
+    }
     j0_ready = true;
   }
 
@@ -577,22 +595,15 @@ struct Solver::Impl {
     j_current = false;
     rownorm.head(m).setConstant(-1.0);
 
-    // Unconstrained optimum x0 = -H^-1 f = -J0 J0' f (= -L^-T L^-1 f).
-    if (j0_ready) {
-      tmp.head(n).noalias() = J0.topLeftCorner(n, n).transpose() * f;
-      // Product, then negation in place: -(product) is evaluated into a heap temporary (Eigen's
-      // malloc, invisible to an operator-new counter; net/tests/test_alloc.cpp caught it).
-      x0.head(n).noalias() = J0.topLeftCorner(n, n) * tmp.head(n);
-      x0.head(n) = -x0.head(n);
-    } else {
-      x0.head(n) = -f;
-      L.topLeftCorner(n, n).triangularView<Eigen::Lower>().solveInPlace(x0.head(n));
-      L.topLeftCorner(n, n).triangularView<Eigen::Lower>().transpose().solveInPlace(x0.head(n));
-    }
+    // Unconstrained optimum x0 = -H^-1 f = -L^-T L^-1 f (two triangular solves, whether or not
+    // J0 is formed: the same x0 as a caller that factored H with qp::dense, bit for bit).
+    x0.head(n) = -f;
+    dense::forward(L.data(), ld(), l_inv.data(), n, x0.data());
+    dense::backward(L.data(), ld(), l_inv.data(), n, x0.data());
     x.head(n) = x0.head(n);
     bool s_current = false;
     if (m > 0) {
-      s.head(m).noalias() = A * x.head(n);
+      a_times(x.data(), s.data());
       // A product with a non-finite entry of A is non-finite (x0 finite), so this checks A too.
       if (!s.head(m).allFinite()) {
         fail(Status::kInvalidInput, n);
@@ -627,7 +638,7 @@ struct Solver::Impl {
         const double d2norm = d.segment(q, n - q).norm();
         const bool dependent = !(d2norm > kDependent * dnorm);
         // Primal direction z = J2 J2' n_p, dual direction r = R^-1 J1' n_p.
-        if (!dependent) z.head(n).noalias() = J.block(0, q, n, n - q) * d.segment(q, n - q);
+        if (!dependent) dense::multiply(J.data() + static_cast<std::ptrdiff_t>(ld()) * q, ld(), n, n - q, d.data() + q, z.data());
         solve_r();
         // Partial step: the largest step keeping the active multipliers >= 0.
         double t1 = kInf;

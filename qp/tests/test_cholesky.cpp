@@ -221,6 +221,44 @@ TEST(DenseCholesky, RemoveRowColumnLowerShiftsTheLowerTriangleOnly) {
   EXPECT_EQ(dense::cholesky_prefix(&zero, 1, &l0, 1, 1, &i0, 0, 1e-12), 0);
 }
 
+// The solver's products (qp::Solver on qp::dense): y = A x and y = A' x sum in index order, so
+// each entry is bit for bit the plain loop's; against Eigen's products to rounding; rank-one
+// update A - u v' entry by entry exact. Leading dimensions beyond the rows, rows beyond untouched.
+TEST(DenseCholesky, ProductsAndRankOneUpdateAreTheirDefinitions) {
+  std::mt19937_64 rng = seeded_rng(61);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int rows = 1; rows <= 41; rows += 4)
+    for (int cols = 0; cols <= 23; ++cols) {
+      const int lda = rows + 2;
+      const Eigen::MatrixXd A = Eigen::MatrixXd::NullaryExpr(lda, std::max(cols, 1), [&] { return u(rng); });
+      const Eigen::VectorXd x = Eigen::VectorXd::NullaryExpr(std::max(cols, 1), [&] { return u(rng); });
+      const Eigen::VectorXd xr = Eigen::VectorXd::NullaryExpr(rows, [&] { return u(rng); });
+      // y = M v with M = A (transposed: A'), each entry the sum over k in index order.
+      auto check = [&](bool transposed, const Eigen::VectorXd& v, int out, int len) {
+        Eigen::VectorXd y = Eigen::VectorXd::Constant(out + 1, 9.0);
+        if (transposed) dense::multiply_transposed(A.data(), lda, rows, cols, v.data(), y.data());
+        else dense::multiply(A.data(), lda, rows, cols, v.data(), y.data());
+        for (int e = 0; e < out; ++e) {
+          double want = 0.0;
+          for (int k = 0; k < len; ++k) want += (transposed ? A(k, e) : A(e, k)) * v(k);
+          ASSERT_EQ(y(e), want) << "rows " << rows << " cols " << cols << " entry " << e << " transposed " << transposed;
+        }
+        ASSERT_EQ(y(out), 9.0) << "entry beyond the result touched";
+        if (len > 0 && out > 0) {
+          const Eigen::VectorXd ref = transposed ? Eigen::VectorXd(A.topLeftCorner(rows, cols).transpose() * v.head(rows))
+                                                 : Eigen::VectorXd(A.topLeftCorner(rows, cols) * v.head(cols));
+          ASSERT_LE((y.head(out) - ref).lpNorm<Eigen::Infinity>(), 1e-14 * len);
+        }
+      };
+      check(false, x, rows, cols);
+      check(true, xr, cols, rows);
+      Eigen::MatrixXd B = A;
+      dense::rank_one_sub(B.data(), lda, rows, cols, xr.data(), x.data());
+      for (int c = 0; c < cols; ++c)
+        for (int i = 0; i < lda; ++i) ASSERT_EQ(B(i, c), i < rows ? A(i, c) - xr(i) * x(c) : A(i, c));
+    }
+}
+
 TEST(DenseCholesky, RejectsMatricesThatAreNotPositiveDefinite) {
   // Indefinite: eigenvalues 1 and -1.
   const double indefinite[4] = {0.0, 1.0, 1.0, 0.0};

@@ -1,6 +1,7 @@
 // fmpc::qp::dense: Cholesky factorisation and triangular solves for small dense matrices
 // (n up to a few hundred), column-major with a leading dimension, on caller-owned storage.
-// Owns: nothing. Uses: nothing. Used by: mpc (the controller's factor of H, issue 4).
+// Owns: nothing. Uses: nothing. Used by: the solver (qp::Solver, qp::WorkingSet) and mpc (the
+// controller's factor of H, issue 4).
 //
 // At the controller's sizes (n = 3 Hu = 15-30) Eigen's LLT spends more in blocking and packing
 // than in arithmetic; these kernels do the same O(n^3 / 3) work as loops whose partial sums stay
@@ -54,5 +55,16 @@ void rank_update_lower(const double* g, int ldg, int n, int k, double* h, int ld
 //! Lower triangle of S (k x k, column-major) := V'V for V (n x k) stored by rows as in
 //! forward_rows. The strict upper triangle of s is not touched.
 void gram_lower_rows(const double* v, int ldv, int n, int k, double* s, int lds);
+
+//! y := A x for A (rows x cols, column-major, leading dimension lda): blocks of up to eight rows
+//! whose partial sums stay in registers over the columns; each y_i sums the columns in order.
+void multiply(const double* a, int lda, int rows, int cols, const double* x, double* y);
+
+//! y := A' x (cols values) for A as in multiply(): blocks of up to eight columns at a time, each
+//! a dot product with x summed over the rows in order.
+void multiply_transposed(const double* a, int lda, int rows, int cols, const double* x, double* y);
+
+//! A := A - u v' for A (rows x cols, column-major), u (rows), v (cols): a rank-one update.
+void rank_one_sub(double* a, int lda, int rows, int cols, const double* u, const double* v);
 
 }  // namespace fmpc::qp::dense

@@ -79,6 +79,22 @@ class WorkingSet {
 
  private:
   class Visitor;
+  //! The problem of one solve() call.
+  struct Problem {
+    const double* l;
+    int ldl;
+    const double* inv_diag;
+    int n;
+    const double* x_unc;
+    const double* lb;
+    const double* ub;
+    RowSource* rows;
+    const Settings* settings;
+  };
+  void add_columns(const Problem& p, int first, int nw);
+  int factor_schur(const Problem& p, int round, int nw);
+  bool point(const Problem& p, int nw);
+  void drop_negative(const Problem& p, int nw, Visitor& visit);
   std::vector<ActiveConstraint> members_;  //!< (capacity max_n) the working set
   std::vector<ActiveConstraint> dropped_;  //!< (capacity max_n) members dropped as dependent this round
   //! (max_n x max_n) V = L^-1 N, one column per member (row-major: dense::forward_rows)
