@@ -3,7 +3,7 @@ add_library(fmpc_mpc src/settings.cpp src/obstacle.cpp src/terms.cpp src/polygon
             src/controller/step_rows.cpp src/controller/separation.cpp src/controller/obstacle.cpp
             src/controller/workspace.cpp src/controller/connectivity.cpp src/controller/averaged.cpp
             src/controller/rate.cpp src/controller/soft.cpp src/controller/solve.cpp src/controller/certificates.cpp
-            src/controller/memory.cpp src/workload.cpp)
+            src/controller/memory.cpp src/controller/cells.cpp src/workload.cpp)
 add_library(fmpc::mpc ALIAS fmpc_mpc)
 target_include_directories(fmpc_mpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(fmpc_mpc PUBLIC fmpc::qp Eigen3::Eigen PRIVATE fmpc_warnings)

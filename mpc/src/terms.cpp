@@ -8,13 +8,14 @@
 
 namespace fmpc::terms {
 
-Horizon::Horizon(int prediction_horizon, int control_horizon, double T)
+Horizon::Horizon(int prediction_horizon, int control_horizon, double T, bool at_rest)
     : hp(prediction_horizon), hu(control_horizon), period(T),
-      lhat(Eigen::MatrixXd::Zero(prediction_horizon, control_horizon)) {
+      lhat(Eigen::MatrixXd::Zero(prediction_horizon, control_horizon)), rest(at_rest) {
   // Eq. A.4 with A = I3, B = T I3: entry (t, s) counts the steps q <= t that apply u_s, the
   // input being held after Hu (u'(k+q) = u(k+Hu-1) for q >= Hu-1, Eq. 8).
   for (int t = 0; t < hp; ++t)
-    for (int q = 0; q <= t; ++q) lhat(t, std::min(q, hu - 1)) += 1.0;
+    for (int q = 0; q <= t; ++q)
+      if (!rest || q < hu) lhat(t, std::min(q, hu - 1)) += 1.0;
   ltl = lhat.transpose() * lhat;
 }
 
@@ -23,7 +24,7 @@ void Horizon::positions(const Eigen::Vector3d& x0, const Eigen::Ref<const Eigen:
   // Eq. A.3 evaluated by its recursion (Eq. 8): x(k+t+1) = x(k+t) + T u'(k+t).
   Eigen::Vector3d x = x0;
   for (int t = 0; t < hp; ++t) {
-    x += period * U.segment<3>(3 * std::min(t, hu - 1));
+    if (!rest || t < hu) x += period * U.segment<3>(3 * std::min(t, hu - 1));
     X.col(t) = x;
   }
 }
@@ -35,7 +36,7 @@ void Horizon::transpose_apply(const Eigen::Ref<const Eigen::Matrix3Xd>& v, Eigen
   const double c = scale * period;
   Eigen::Vector3d suffix = Eigen::Vector3d::Zero();
   Eigen::Vector3d last = Eigen::Vector3d::Zero();
-  for (int t = hp - 1; t >= hu - 1; --t) last += (t - hu + 2) * v.col(t);
+  for (int t = hp - 1; t >= hu - 1; --t) last += (rest ? 1.0 : t - hu + 2) * v.col(t);
   out.segment<3>(3 * (hu - 1)) += c * last;
   for (int t = hp - 1; t >= 0; --t) {
     suffix += v.col(t);
@@ -47,7 +48,7 @@ void Horizon::transpose_sums(const Eigen::Ref<const Eigen::Matrix3Xd>& v, Eigen:
   // transpose_apply's loops with the factor 1 and nothing to add to.
   Eigen::Vector3d suffix = Eigen::Vector3d::Zero();
   Eigen::Vector3d last = Eigen::Vector3d::Zero();
-  for (int t = hp - 1; t >= hu - 1; --t) last += (t - hu + 2) * v.col(t);
+  for (int t = hp - 1; t >= hu - 1; --t) last += (rest ? 1.0 : t - hu + 2) * v.col(t);
   out.segment<3>(3 * (hu - 1)) = last;
   for (int t = hp - 1; t >= 0; --t) {
     suffix += v.col(t);
@@ -66,7 +67,7 @@ void Horizon::add_kron_blocks(const Eigen::Ref<const Eigen::Matrix3Xd>& M, doubl
   }
   Eigen::Matrix3d s1 = Eigen::Matrix3d::Zero(), s2 = Eigen::Matrix3d::Zero();
   for (int t = hu - 1; t < hp; ++t) {
-    const double c = t - hu + 2;
+    const double c = rest ? 1.0 : t - hu + 2;
     s1 += c * M.block<3, 3>(0, 3 * t);
     s2 += c * c * M.block<3, 3>(0, 3 * t);
   }

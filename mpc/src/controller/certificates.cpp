@@ -97,6 +97,9 @@ bool Controller::Impl::certify_by_cells() {
   for (int t = 0; t < hp; ++t) {
     const int first = rows_t_start[t], last = rows_t_start[t + 1];
     if (last - first < 2) continue;  // one row alone: certify_infeasible's case
+    // The verdict costs O(rows^3): beyond kCertifyRows rows at one step (a dense crowd's safety
+    // cells at step 0) it would cost more than the plain QP it saves; the step is left unchecked.
+    if (last - first > kCertifyRows) continue;
     const double reach = T * (t + 1);
     double zlo = x0_cache.z() + reach * vmin.z(), zhi = x0_cache.z() + reach * vmax.z();
     Eigen::Vector2d lo(x0_cache.x() + reach * vmin.x(), x0_cache.y() + reach * vmin.y());

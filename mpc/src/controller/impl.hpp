@@ -6,6 +6,7 @@
 //   neighbours.cpp    neighbour predictions (Eq. 13, shared plans, Sec. 4.1.1), reference and cost
 //   rows.cpp          every family's rows together: build order, RowKind dispatch, selection,
 //                     checks, screening, the slack groups and the relaxation policy
+//   cells.cpp         safety cells of the first input (issue 13) and the safe fallback
 //   separation.cpp, obstacle.cpp, workspace.cpp   plane rows on predicted positions (their build)
 //   step_rows.cpp     value / normal / check / screen of those plane rows
 //   connectivity.cpp  connectivity polytope faces: build, value, normal, check, screen
@@ -50,6 +51,7 @@ constexpr int kMaxSolverRows = 400;   //!< rows handed to the solver on the fast
 //! its right-hand side by this (relative to 1 + |b| + the row's range over the box): far beyond
 //! the solver's acceptance tolerance (1e-9 relative), so the plain QP is infeasible for it too.
 constexpr double kCertifyMargin = 1e-6;
+constexpr int kCertifyRows = 48;  //!< certify_by_cells checks steps with at most this many rows
 constexpr double kZeroSlack = 1e-12;  //!< a slack at most this is 0 (its lower bound, to rounding)
 //! [m] a workspace bound widened to the reachable extreme gets this much more, so that the row
 //! does not pass exactly through a vertex of the velocity box (a degenerate active set).
@@ -61,6 +63,9 @@ constexpr int kWarmShift = 0;    //!< remembered rows move this many horizon ste
 //! check costs more than the cold solve.
 constexpr int kPlainGuessMin = 8;
 constexpr int kNormals = 96;  //!< faces of a connectivity polytope
+//! Robust formulation: active-set changes a step may spend in the solver (every solve and pass
+//! together) before it takes the safe fallback instead (issue 13: a bounded step cost).
+constexpr int kStepIterationBudget = 200;
 
 //! The families of hard rows. The plane rows on one predicted position (separation, obstacle,
 //! workspace) share one store (`StepRow`, in build order); each other family has its own.
@@ -71,9 +76,12 @@ enum class RowKind : std::int8_t {
   kAveraged,    //!< Eq. 25 / Eq. 29 on the linearised averaged distance, a row on U (averaged.cpp)
   kFace,        //!< a face of a connectivity polytope at step t (connectivity.cpp)
   kRate,        //!< input-rate (acceleration) row on U (rate.cpp)
+  kCell,        //!< safety cell of the first input, never relaxed (cells.cpp, issue 13)
 };
-constexpr int kRowKinds = 6;
-inline bool is_plane_row(RowKind k) { return k == RowKind::kSeparation || k == RowKind::kObstacle || k == RowKind::kWorkspace; }
+constexpr int kRowKinds = 7;
+inline bool is_plane_row(RowKind k) {
+  return k == RowKind::kSeparation || k == RowKind::kObstacle || k == RowKind::kWorkspace || k == RowKind::kCell;
+}
 //! A row as one integer (qp::RowSource rows, working sets): index * 8 + kind.
 inline int row_id(RowKind kind, int index) { return index * 8 + static_cast<int>(kind); }
 inline RowKind id_kind(int id) { return static_cast<RowKind>(id & 7); }
@@ -111,7 +119,10 @@ struct Other {
   std::int32_t id = -1;
   int neighbour = -1;          //!< index in FormationData::neighbours, -1 if not a graph neighbour
   bool has_plan = false;       //!< predicted along a shared plan (distributed)
-  bool avoid = false;          //!< within the sensing radius
+  bool avoid = false;          //!< avoided along the horizon (within the sensing radius; robust: nearest max_sensed)
+  bool stale = false;          //!< known by a message older than this step
+  bool sensed = false;         //!< its position this step comes from sensing (StepInput::sensed)
+  double position_stamp = 0.0; //!< [s] when `now` was measured (robust: an old message is not extrapolated)
   double plan_stamp = 0.0;
   Eigen::Vector3d now = Eigen::Vector3d::Zero();  //!< x_j(k) estimate [m]
   Eigen::Matrix3Xd Y;          //!< (3 x Hp) predicted x_j(k+1..k+Hp|k) [m] (Eq. 21)
@@ -153,7 +164,7 @@ const NormalSet& normals();
 // about 0.65 MB, and at 1000 quadcopters fell out of the cache). Group numbers do not depend on
 // these capacities (slack sharing beyond kMaxSlacks follows the group number).
 struct Capacity {
-  int others, step_rows, links, explicit_rows, conn_blocks, rate_rows, groups, n_max, m_max;
+  int others, cells, step_rows, links, explicit_rows, conn_blocks, rate_rows, groups, n_max, m_max;
   explicit Capacity(const ControllerSettings& s);
 };
 
@@ -180,8 +191,19 @@ struct Model {
   Eigen::VectorXd lb, ub;       //!< (3Hu) velocity bounds A.16-A.17 [m/s]
   std::vector<RateRow> rate;    //!< input-rate rows (empty without acceleration limits)
   // Slack groups (relaxed QP): one per other quadcopter [0, others), obstacle, link, then the
-  // rate rows and the workspace (last).
-  int base_obstacle = 0, base_link = 0, rate_group = 0, workspace_group = 0, n_groups = 0;
+  // safety cells, the rate rows and the workspace (last).
+  int base_obstacle = 0, base_link = 0, cell_group = 0, rate_group = 0, workspace_group = 0, n_groups = 0;
+  //! Robust formulation with hard per-step collision rows: plans end at rest (Horizon::rest),
+  //! safety cells on the first input, the nearest max_sensed avoided along the horizon, plans
+  //! older than one period not trusted, the safe fallback (docs/controller.md, "Safety at any density").
+  bool robust_safety = false;
+  //! [m] reach of one period: every other quadcopter closer than this (collision plane) gets a
+  //! safety cell: D + margin + 2 T vmax + 0.1, vmax the fastest speed of the velocity box there.
+  double reach = 0.0;
+  double vmax = 0.0;  //!< [m/s] that speed
+  //! N_i sorted by id: (id, index in fm.neighbours), for the lookup of a message's sender.
+  std::vector<std::pair<std::int32_t, int>> neighbour_index;
+  int neighbour_of(std::int32_t id) const;  //!< index in fm.neighbours, -1 if not a neighbour
 
   Eigen::Vector3d masked(const Eigen::Vector3d& v) const { return mask_col.cwiseProduct(v); }
   double plane_distance(const Eigen::Vector3d& a, const Eigen::Vector3d& b) const { return masked(a - b).norm(); }
@@ -303,6 +325,15 @@ struct Controller::Impl {
   mutable Eigen::VectorXd grad_keep;
   Eigen::Matrix3Xd X_keep;
 
+  // ---- safety cells and the safe fallback (cells.cpp) ----
+  std::vector<int> other_of_neighbour;  //!< (|N_i|) index in `others` this step, -1 if none
+  std::vector<int> non_neighbours;      //!< (capacity others) indices in `others` of non-neighbours this step
+  std::vector<std::pair<double, int>> nearest;  //!< (capacity others) distance, index in others
+  qp::Solver projector;          //!< the fallback's 4-variable QP (first input, one slack)
+  Eigen::MatrixXd proj_A;        //!< (cells x 4) its rows
+  Eigen::VectorXd proj_b;        //!< (cells)
+  int iteration_budget = 0;      //!< kStepIterationBudget (robust), 0: none
+
   // ---- outputs ----
   std::vector<Eigen::Vector3d> plan_out, predicted_out;
   StepOutput out;
@@ -311,12 +342,18 @@ struct Controller::Impl {
   // ---- stages of a step (step.cpp, neighbours.cpp) ----
   void begin_step(const StepInput& in, const Eigen::Vector3d& x0);
   void gather(const StepInput& in);
+  int known_other(std::int32_t id) const;
   //! Reference (Eq. 11-17 / Eq. 33, 34, right-hand rule) and cost (A.9-A.10): H, f; returns kc.
   double reference_and_cost(const StepInput& in, const Eigen::Vector3d& x0);
   bool unconstrained_optimum(double kc);
   bool unconstrained_feasible();
   bool solve_reference_path(int& iterations, StepStatus& status);
   void fallback(const Eigen::Vector3d& x0);
+  //! The robust fallback: the first input nearest u_des within the safety cells and the velocity
+  //! box (a slack only if they do not intersect), then at rest. Writes U and X.
+  void safe_fallback(const Eigen::Vector3d& x0, const Eigen::Vector3d& u_des);
+  //! Robust: only the nearest max_sensed others are avoided along the horizon.
+  void cap_avoided(const Eigen::Vector3d& x0);
   void publish(const StepInput& in, StepStatus status, int iterations);
 
   // ---- rows (rows.cpp and the family files) ----
@@ -329,6 +366,7 @@ struct Controller::Impl {
   bool obstacle_pair(const Obstacle& ob, int group);
   bool connectivity_pair(const controller::Other& o, int group);
   void workspace_rows();
+  void cell_rows(const StepInput& in);
   void averaged_pair(terms::Limit kind, int group, const Eigen::Vector3d& mask3, double limit, double gain,
                      double range, double eps, bool soft, bool hard, double hard_limit);
   //! Per-step soft term (robust) of one pair predicted at Y (3 x Hp), accumulated into q, M.

@@ -79,14 +79,18 @@ Capacity::Capacity(const ControllerSettings& s) {
   const bool con_averaged = s.connectivity.form == DistanceForm::kAveraged;
   others = s.max_neighbours + s.max_sensed;
   links = s.max_neighbours;
+  // Safety cells (robust, issue 13): one per neighbour, per sensed quadcopter (as many as can be
+  // within reach, safety_cell_capacity) and per obstacle.
+  const bool robust_cells = s.formulation == Formulation::kRobust && col_hard && !col_averaged;
+  cells = robust_cells ? s.max_neighbours + safety_sensing_capacity(s) + s.max_obstacles : 0;
   // Plane rows: buffered Voronoi cells and obstacle tangent planes (per-step collision form),
   // the workspace box; explicit rows: Eq. 25 (averaged collision form), Eq. 29 (averaged
   // connectivity form); connectivity polytopes (per-step connectivity form).
-  step_rows = (col_hard && !col_averaged ? hp * (others + s.max_obstacles) : 0) + (s.workspace.enabled ? 6 * hp : 0);
+  step_rows = (col_hard && !col_averaged ? hp * (others + s.max_obstacles) : 0) + cells + (s.workspace.enabled ? 6 * hp : 0);
   explicit_rows = (col_hard && col_averaged ? others + s.max_obstacles : 0) + (con_hard && con_averaged ? links : 0);
   conn_blocks = con_hard && !con_averaged ? hp * links : 0;
   rate_rows = s.rate_limited() ? 6 * s.control_horizon : 0;
-  groups = others + s.max_obstacles + links + 2;  // ..., the rate rows, the workspace (last)
+  groups = others + s.max_obstacles + links + 3;  // ..., the cells, the rate rows, the workspace (last)
   n_max = 3 * s.control_horizon + kMaxSlacks;
   // Screened rows handed to the solver (fast path); the reference path (fast_path = false)
   // hands every row and is sized for all of them.
@@ -98,7 +102,8 @@ std::vector<RateRow> rate_rows(const ControllerSettings& s);  // rate.cpp
 
 Model::Model(const ControllerSettings& settings, const FormationData& formation)
     : s(settings), fm(formation), cap(settings),
-      hz(settings.prediction_horizon, settings.control_horizon, settings.period),
+      hz(settings.prediction_horizon, settings.control_horizon, settings.period,
+         settings.formulation == Formulation::kRobust),
       hp(settings.prediction_horizon), hu(settings.control_horizon), n(3 * settings.control_horizon),
       T(settings.period), agent_id(formation.id) {
   col_hard = hard(s.collision.constraints);
@@ -126,8 +131,19 @@ Model::Model(const ControllerSettings& settings, const FormationData& formation)
   n_groups = cap.groups;
   base_obstacle = cap.others;
   base_link = base_obstacle + s.max_obstacles;
+  cell_group = n_groups - 3;
   rate_group = n_groups - 2;
   workspace_group = n_groups - 1;
+  robust_safety = cap.cells > 0;
+  vmax = mask_col.cwiseProduct(s.velocity_max.cwiseAbs().cwiseMax(s.velocity_min.cwiseAbs())).norm();
+  reach = s.collision.safety_distance + s.collision.margin + 2.0 * T * vmax + 0.1;
+  for (size_t a = 0; a < fm.neighbours.size(); ++a) neighbour_index.emplace_back(fm.neighbours[a].id, static_cast<int>(a));
+  std::sort(neighbour_index.begin(), neighbour_index.end());
+}
+
+int Model::neighbour_of(std::int32_t id) const {
+  const auto it = std::lower_bound(neighbour_index.begin(), neighbour_index.end(), std::make_pair(id, -1));
+  return it != neighbour_index.end() && it->first == id ? it->second : -1;
 }
 
 }  // namespace fmpc::controller
@@ -139,7 +155,7 @@ using namespace controller;
 Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& formation)
     : model(settings, formation), s(model.s), hz(model.hz), hp(model.hp), hu(model.hu), n(model.n), T(model.T),
       lb(model.lb), ub(model.ub), Lh(Eigen::MatrixXd::Zero(model.n, model.n)),
-      solver(model.cap.n_max, model.cap.m_max), working_set(model.n) {
+      solver(model.cap.n_max, model.cap.m_max), working_set(model.n), projector(4, std::max(1, model.cap.cells)) {
   const Capacity& cap = model.cap;
   committed.U = Eigen::VectorXd::Zero(n);
   current.U = Eigen::VectorXd::Zero(n);
@@ -153,9 +169,10 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   rows.resize(cap.step_rows);
   rows_by_t.assign(cap.step_rows, 0);
   rows_t_start.assign(hp + 1, 0);
-  // One row per other quadcopter and obstacle at a step, 4 workspace rows in x-y, 4 box edges.
-  cell_a.assign(cap.others + s.max_obstacles + 8, Eigen::Vector2d::Zero());
-  cell_b.assign(cap.others + s.max_obstacles + 8, 0.0);
+  // One row per other quadcopter and obstacle at a step (and the safety cells at step 0), 4
+  // workspace rows in x-y, 4 box edges.
+  cell_a.assign(cap.others + s.max_obstacles + cap.cells + 8, Eigen::Vector2d::Zero());
+  cell_b.assign(cap.others + s.max_obstacles + cap.cells + 8, 0.0);
   conn.resize(cap.conn_blocks);
   Aexp.setZero(cap.explicit_rows, n);
   Gsoft = Eigen::MatrixXd::Zero(n, cap.others + s.max_obstacles + cap.links);  // one per pair, hard rows or not
@@ -191,6 +208,12 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   }
   warm_guess.reserve(n_max);
   Lh_inv = Eigen::VectorXd::Zero(n);
+  other_of_neighbour.assign(model.fm.neighbours.size(), -1);
+  non_neighbours.reserve(cap.others);
+  nearest.reserve(cap.others);
+  proj_A = Eigen::MatrixXd::Zero(std::max(1, cap.cells), 4);
+  proj_b = Eigen::VectorXd::Zero(std::max(1, cap.cells));
+  iteration_budget = model.robust_safety ? kStepIterationBudget : 0;
 }
 
 }  // namespace fmpc

@@ -10,28 +10,47 @@ namespace fmpc {
 
 using namespace controller;
 
+// The index in `others` of quadcopter `id` known this step, or -1: graph neighbours through
+// their index (O(log |N_i|)), others by a scan of the few non-neighbours.
+int Controller::Impl::known_other(std::int32_t id) const {
+  const int nb = model.neighbour_of(id);
+  if (nb >= 0) return other_of_neighbour[nb];
+  for (int o : non_neighbours)
+    if (others[o].id == id) return o;
+  return -1;
+}
+
 // Neighbour predictions: Eq. 13 (first_input), shifted shared plans (plan), static (Sec. 4.1.1).
+// Robust (issue 13): a plan older than the previous step is not trusted (the sender is predicted
+// at rest where it is), an old message's position is replaced by a sensed one when there is one
+// and is never extrapolated along its plan, and plans end at rest after their last entry.
 void Controller::Impl::gather(const StepInput& in) {
   n_others = 0;
+  std::fill(other_of_neighbour.begin(), other_of_neighbour.end(), -1);
+  non_neighbours.clear();
   const int cap = static_cast<int>(others.size());
   const bool distributed = s.architecture == Architecture::kDistributed;
+  const bool robust = model.robust_safety;
+  const Eigen::Vector3d zero = Eigen::Vector3d::Zero();
   for (const AgentMessage& msg : in.messages) {
     if (msg.id == model.agent_id || n_others >= cap) continue;
-    bool duplicate = false;
-    for (int o = 0; o < n_others; ++o) duplicate |= others[o].id == msg.id;
-    if (duplicate) continue;
+    if (known_other(msg.id) >= 0) continue;  // a duplicate: the first one counts
     Other& o = others[n_others];
     o.id = msg.id;
-    o.neighbour = -1;
-    for (size_t a = 0; a < model.fm.neighbours.size(); ++a)
-      if (model.fm.neighbours[a].id == msg.id) o.neighbour = static_cast<int>(a);
+    o.neighbour = model.neighbour_of(msg.id);
+    o.sensed = false;
+    o.stale = msg.stamp < in.time - 1e-9;
+    o.position_stamp = msg.stamp;
     const int len = std::clamp<int>(msg.plan_length, 0, kMaxHorizon);
-    o.has_plan = distributed && len > 0;
+    o.has_plan = distributed && len > 0 && !(robust && msg.plan_stamp < in.time - T - 1e-9);
     o.plan_stamp = msg.plan_stamp;
-    auto plan_at = [&](long idx) -> const Eigen::Vector3d& { return msg.plan[std::clamp<long>(idx, 0, len - 1)]; };
-    // Position now: extrapolate a stale position along the plan.
+    auto plan_at = [&](long idx) -> const Eigen::Vector3d& {
+      if (hz.rest && idx >= len) return zero;  // the plan ends at rest
+      return msg.plan[std::clamp<long>(idx, 0, len - 1)];
+    };
+    // Position now: extrapolate a stale position along the plan (not in the robust formulation).
     o.now = msg.position;
-    if (len > 0 && msg.stamp < in.time - 1e-9) {
+    if (!robust && len > 0 && msg.stamp < in.time - 1e-9) {
       const long stale = std::lround((in.time - msg.stamp) / T);
       const long offset = std::lround((msg.stamp - msg.plan_stamp) / T);
       for (long k = 0; k < stale; ++k) o.now += T * plan_at(offset + k);
@@ -52,22 +71,40 @@ void Controller::Impl::gather(const StepInput& in) {
     }
     if (!o.Y.allFinite()) continue;
     o.avoid = model.plane_distance(o.now, in.position) <= s.collision.sensing_radius;
+    if (o.neighbour >= 0) other_of_neighbour[o.neighbour] = n_others;
+    else non_neighbours.push_back(n_others);
     ++n_others;
   }
   for (const SensedAgent& a : in.sensed) {
-    if (a.id == model.agent_id || n_others >= cap || !a.position.allFinite()) continue;
-    bool known = false;
-    for (int o = 0; o < n_others; ++o) known |= others[o].id == a.id;
-    if (known) continue;
+    if (a.id == model.agent_id || !a.position.allFinite()) continue;
+    const int k = known_other(a.id);
+    if (k >= 0) {
+      Other& o = others[k];
+      o.sensed = true;
+      if (robust && o.stale) {  // an old message: where it is now comes from sensing
+        o.now = a.position;
+        o.position_stamp = in.time;
+        o.has_plan = false;
+        for (int t = 0; t < hp; ++t) o.Y.col(t) = a.position;
+        o.avoid = model.plane_distance(o.now, in.position) <= s.collision.sensing_radius;
+      }
+      continue;
+    }
+    if (n_others >= cap) continue;
     if (model.plane_distance(a.position, in.position) > s.collision.sensing_radius) continue;
+    non_neighbours.push_back(n_others);
     Other& o = others[n_others++];
     o.id = a.id;
     o.neighbour = -1;
     o.has_plan = false;
     o.avoid = true;
+    o.sensed = true;
+    o.stale = false;
+    o.position_stamp = in.time;
     o.now = a.position;
     for (int t = 0; t < hp; ++t) o.Y.col(t) = a.position;
   }
+  if (robust) cap_avoided(in.position);
 }
 
 double Controller::Impl::reference_and_cost(const StepInput& in, const Eigen::Vector3d& x0) {

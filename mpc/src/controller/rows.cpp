@@ -11,8 +11,8 @@ namespace fmpc {
 using namespace controller;
 
 // Build order (it fixes the rows' order in every check and in the QP): the other quadcopters
-// (collision), the obstacles nearest first, the links (connectivity), the workspace box; then the
-// soft terms' Hessian parts. Issue 13's safety cells would be built here too.
+// (collision), the obstacles nearest first, the safety cells of the first input (robust), the
+// links (connectivity), the workspace box; then the soft terms' Hessian parts.
 void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vector3d& x0) {
   (void)x0;  // = x0_cache
   n_rows = n_conn = n_exp = 0;
@@ -26,6 +26,7 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
     if (others[i].avoid) any_per_step_soft |= separation_pair(i, others[i], in);
   order_obstacles(in);
   for (int k = 0; k < n_obs; ++k) any_per_step_soft |= obstacle_pair(in.obstacles[obs_idx[k]], model.base_obstacle + k);
+  if (model.robust_safety) cell_rows(in);
   // Connectivity with every graph neighbour heard from (3-D distance).
   int link = 0;
   for (int i = 0; i < n_others && link < s.max_neighbours; ++i)
@@ -47,7 +48,8 @@ double Controller::Impl::row_value(RowKind kind, int index, const VecRef& Uv) co
   switch (kind) {
     case RowKind::kSeparation:
     case RowKind::kObstacle:
-    case RowKind::kWorkspace: return plane_value(index);
+    case RowKind::kWorkspace:
+    case RowKind::kCell: return plane_value(index);
     case RowKind::kAveraged: return averaged_value(index, Uv);
     case RowKind::kRate: return rate_value(index, Uv);
     case RowKind::kFace: break;
@@ -59,7 +61,8 @@ double Controller::Impl::dense_normal_to(RowKind kind, int index, double* a) con
   switch (kind) {
     case RowKind::kSeparation:
     case RowKind::kObstacle:
-    case RowKind::kWorkspace: return plane_normal(index, a);
+    case RowKind::kWorkspace:
+    case RowKind::kCell: return plane_normal(index, a);
     case RowKind::kAveraged: return averaged_normal(index, a);
     case RowKind::kRate: return rate_normal(index, a);
     case RowKind::kFace: break;
@@ -71,7 +74,8 @@ int Controller::Impl::row_group(RowKind kind, int index) const {
   switch (kind) {
     case RowKind::kSeparation:
     case RowKind::kObstacle:
-    case RowKind::kWorkspace: return rows[index].group;
+    case RowKind::kWorkspace:
+    case RowKind::kCell: return rows[index].group;
     case RowKind::kAveraged: return exp_group[index];
     case RowKind::kRate: return model.rate_group;
     case RowKind::kFace: break;
@@ -83,7 +87,8 @@ int& Controller::Impl::selected(RowKind kind, int index) {
   switch (kind) {
     case RowKind::kSeparation:
     case RowKind::kObstacle:
-    case RowKind::kWorkspace: return step_in[index];
+    case RowKind::kWorkspace:
+    case RowKind::kCell: return step_in[index];
     case RowKind::kAveraged: return exp_in[index];
     case RowKind::kRate: return rate_in[index];
     case RowKind::kFace: break;
@@ -174,9 +179,10 @@ void Controller::Impl::clear_selection() {
 
 // Which groups may get a slack in the relaxed QP: every group but the workspace box (a wall is
 // never traded for a slack of the collision or connectivity rows, docs/controller.md "Workspace
-// box"). Groups: each other quadcopter's separation rows (or its Eq. 25 row), each obstacle, each
-// link, the rate rows, the workspace. A family that must stay hard is excluded here.
-bool Controller::Impl::relaxable(int group) const { return group != model.workspace_group; }
+// box") and the safety cells (separation is never traded for anything, "Safety at any density").
+// Groups: each other quadcopter's separation rows (or its Eq. 25 row), each obstacle, each link,
+// the safety cells, the rate rows, the workspace. A family that must stay hard is excluded here.
+bool Controller::Impl::relaxable(int group) const { return group != model.workspace_group && group != model.cell_group; }
 
 void Controller::Impl::assign_slot(int r, int group) {
   if (!relaxable(group)) return;

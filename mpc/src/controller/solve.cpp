@@ -97,6 +97,8 @@ bool Controller::Impl::solve_screened(bool relaxed, bool screen, int& iterations
     }
     iterations += solver.iterations();
     if (st != qp::Status::kOptimal) return false;
+    // Robust: the step's budget of active-set changes spent, the safe fallback answers instead.
+    if (iteration_budget > 0 && iterations > iteration_budget) return false;
     const auto x = solver.solution();  // a view: no copy, no allocation whatever nq
     xq.head(nq) = x;
     U = x.head(n);

@@ -54,7 +54,10 @@ const StepOutput& Controller::step(const StepInput& in) {
   }
   if (!solved || !m.U.allFinite()) {
     status = StepStatus::kFallback;
-    m.fallback(x0);
+    if (m.model.robust_safety && finite_input)
+      m.safe_fallback(x0, m.Uunc.allFinite() && m.factor_ok ? Eigen::Vector3d(m.Uunc.head<3>()) : Eigen::Vector3d::Zero());
+    else
+      m.fallback(x0);
   }
   m.publish(in, status, iterations);
   m.out.solve_us = std::chrono::duration<double, std::micro>(std::chrono::steady_clock::now() - t_start).count();
@@ -76,7 +79,9 @@ void Controller::Impl::begin_step(const StepInput& in, const Eigen::Vector3d& x0
       return;
     }
     const long shift = std::max(0L, std::lround((in.time - slot.stamp) / T));
-    for (int k = 0; k < hu; ++k) dst.segment<3>(3 * k) = slot.U.segment<3>(3 * std::min<long>(k + shift, hu - 1));
+    for (int k = 0; k < hu; ++k)  // the last input held, or (robust) at rest after the plan
+      dst.segment<3>(3 * k) = hz.rest && k + shift >= hu ? Eigen::Vector3d::Zero()
+                                                        : Eigen::Vector3d(slot.U.segment<3>(3 * std::min<long>(k + shift, hu - 1)));
   };
   shifted(committed, Ulin);
   // u(k-1) for the rate rows: the first input of the committed plan (the command applied at the

@@ -41,6 +41,16 @@ struct StepInput {
   std::span<const Obstacle> obstacles;
 };
 
+//! Issue 13, the robust formulation's safety cells: the distance [m] (collision plane) within
+//! which every other quadcopter's current position must be known (sensed) for the guarantee of
+//! docs/controller.md: D + margin + 2 T vmax + 0.1, vmax the fastest speed the velocity box
+//! allows in the collision plane.
+double safety_reach(const ControllerSettings& settings);
+//! How many sensed quadcopters a caller should be able to pass (StepInput::sensed): max_sensed
+//! nearest first for the horizon, and every one within safety_reach, of which there can be at
+//! most ((r + D/2) / (D/2))^dim - 1 at pairwise distance D (dim 2 in the x-y mode, else 3).
+int safety_sensing_capacity(const ControllerSettings& settings);
+
 //! Views into the controller's buffers, valid until the next step().
 struct StepOutput {
   Eigen::Vector3d command = Eigen::Vector3d::Zero();   //!< u_i(k) [m/s], within velocity bounds

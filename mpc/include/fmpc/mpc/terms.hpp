@@ -19,9 +19,12 @@ struct Horizon {
   double period = 0.0;        //!< T [s]
   Eigen::MatrixXd lhat;       //!< (Hp x Hu) Eq. A.4 divided by T, scalar part
   Eigen::MatrixXd ltl;        //!< (Hu x Hu) Lhat' Lhat (so P_U'P_U = T^2 ltl (x) I3)
+  //! false: the last input is held to Hp (Eq. 8); true: the plan ends at rest, u'(k+q) = 0 for
+  //! q >= Hu (robust formulation: a plan the next step can always fall back to).
+  bool rest = false;
 
   Horizon() = default;
-  Horizon(int prediction_horizon, int control_horizon, double period);
+  Horizon(int prediction_horizon, int control_horizon, double period, bool rest = false);
 
   //! Eq. A.3: column t of X (3 x Hp) = x0 + T sum_s Lhat(t,s) u_s. No allocation.
   void positions(const Eigen::Vector3d& x0, const Eigen::Ref<const Eigen::VectorXd>& U,
