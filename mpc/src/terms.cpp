@@ -82,12 +82,13 @@ void Horizon::add_kron_blocks(const Eigen::Ref<const Eigen::Matrix3Xd>& M, doubl
 }
 
 Eigen::MatrixXd dense_pu(const Horizon& h) {
-  // Eq. A.4 literally: block (t, s) = A^(t-s) B for s < Hu-1, sum_{i=0}^{t-Hu+1} A^i B in the last column.
+  // Eq. A.4 literally: block (t, s) = A^(t-s) B for s < Hu-1, sum_{i=0}^{t-Hu+1} A^i B in the last column
+  // (a plan that ends at rest: A^(t-s) B in the last column too, its input applied once).
   Eigen::MatrixXd P = Eigen::MatrixXd::Zero(3 * h.hp, 3 * h.hu);
   const Eigen::Matrix3d B = h.period * Eigen::Matrix3d::Identity();
   for (int t = 0; t < h.hp; ++t)
     for (int s = 0; s < h.hu; ++s) {
-      if (s < h.hu - 1) {
+      if (s < h.hu - 1 || h.rest) {
         if (s <= t) P.block<3, 3>(3 * t, 3 * s) = B;  // A^(t-s) = I
       } else if (t >= s) {
         P.block<3, 3>(3 * t, 3 * s) = (t - s + 1) * B;

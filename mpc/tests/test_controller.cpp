@@ -42,7 +42,7 @@ struct Capture : QpSink {
 // A.12 computed literally with dense matrices: U* = -Psi (P_X z - Q).
 Eigen::VectorXd a12(const ControllerSettings& s, const Eigen::Vector3d& zi, const std::vector<Eigen::VectorXd>& Zj,
                     double lambda) {
-  const terms::Horizon h(s.prediction_horizon, s.control_horizon, s.period);
+  const terms::Horizon h(s.prediction_horizon, s.control_horizon, s.period, s.plans_end_at_rest());
   const int hp = h.hp, n = 3 * h.hu;
   const int N = static_cast<int>(Zj.size());
   const Eigen::MatrixXd PU = terms::dense_pu(h);
@@ -74,7 +74,7 @@ TEST(Controller, UnconstrainedOptimumEqualsA12) {
       f.displacement = Eigen::Vector3d(0.5, -0.2, 0.1);
       std::vector<AgentMessage> msgs;
       std::vector<Eigen::VectorXd> Zj;
-      const terms::Horizon h(s.prediction_horizon, s.control_horizon, s.period);
+      const terms::Horizon h(s.prediction_horizon, s.control_horizon, s.period, s.plans_end_at_rest());
       const Eigen::MatrixXd PU = terms::dense_pu(h);
       for (int j = 1; j <= 3; ++j) {
         FormationData::Neighbour nb{j, Eigen::Vector3d(u(rng), u(rng), u(rng))};
@@ -87,12 +87,17 @@ TEST(Controller, UnconstrainedOptimumEqualsA12) {
         m.plan_length = s.control_horizon;
         for (int k = 0; k < m.plan_length; ++k) m.plan[k] = Eigen::Vector3d(u(rng), u(rng), u(rng));
         msgs.push_back(m);
-        // Eq. 13 (first input held) or the shifted plan, through P_U literally.
+        // Eq. 13 (first input held over Hp: the held P_U) or the plan shifted by one, ending at
+        // rest in the robust formulation (its own P_U), through P_U literally.
         Eigen::VectorXd Uj(3 * s.control_horizon);
         for (int k = 0; k < s.control_horizon; ++k)
           Uj.segment<3>(3 * k) = pred == NeighbourPrediction::kFirstInput ? m.plan[0]
-                                                                          : m.plan[std::min(k + 1, m.plan_length - 1)];
-        Eigen::VectorXd Z = PU * Uj;
+                                 : k + 1 < m.plan_length                  ? m.plan[k + 1]
+                                 : h.rest                                 ? Eigen::Vector3d::Zero()
+                                                                          : m.plan[m.plan_length - 1];
+        const Eigen::MatrixXd PUj = terms::dense_pu(
+            terms::Horizon(s.prediction_horizon, s.control_horizon, s.period, pred == NeighbourPrediction::kPlan && h.rest));
+        Eigen::VectorXd Z = PUj * Uj;
         for (int t = 0; t < h.hp; ++t) Z.segment<3>(3 * t) += m.position - nb.displacement;
         Zj.push_back(Z);
       }
@@ -131,7 +136,7 @@ TEST(Controller, PredefinedReferenceIsA6A7) {
   in.time = 0.3;  // step 3
   in.position = Eigen::Vector3d(2, 1, 0);
   const StepOutput& out = c.step(in);
-  const terms::Horizon h(s.prediction_horizon, s.control_horizon, s.period);
+  const terms::Horizon h(s.prediction_horizon, s.control_horizon, s.period, s.plans_end_at_rest());
   const Eigen::MatrixXd PU = terms::dense_pu(h);
   Eigen::VectorXd R(3 * h.hp), PXz(3 * h.hp);
   for (int t = 0; t < h.hp; ++t) {
@@ -343,7 +348,10 @@ TEST(Controller, FastPathEqualsThePlainPathOnTheSameQPs) {
       s.workspace.min = Eigen::Vector3d(-0.3, -0.3, 0.0);
       s.workspace.max = Eigen::Vector3d(2.3, 2.3, 3.0);
       testing::Scenario fast = testing::diagonal_cross(s, 0.01, 5);
+      // A column on the way; the robust formulation (plans at rest, safety cells) is nearly
+      // unconstrained around one (5 steps of quadcopter 0 with rows), so it gets a second.
       fast.obstacles = {Obstacle::cylinder(Eigen::Vector2d(1.0, 1.6), 0.1)};
+      if (form == Formulation::kRobust) fast.obstacles.push_back(Obstacle::cylinder(Eigen::Vector2d(1.0, 0.4), 0.1));
       fast.steps = 100;
       struct Count : QpSink {
         int with_rows = 0;
@@ -351,6 +359,8 @@ TEST(Controller, FastPathEqualsThePlainPathOnTheSameQPs) {
       } count;
       const FastPlainRun r = run_fast_and_plain(fast, count);
       EXPECT_LT(r.worst, 1e-9) << to_string(form) << " " << to_string(arch);
+      std::printf("%s %s: %d constrained steps of quadcopter 0, worst difference %.2e\n", to_string(form), to_string(arch),
+                  count.with_rows, r.worst);
       EXPECT_GT(count.with_rows, 5) << "the run must exercise constrained steps";
       EXPECT_EQ(r.fast.relaxed, 0);
       EXPECT_EQ(r.plain.relaxed, 0);
@@ -384,16 +394,19 @@ TEST(Controller, FastPathEqualsThePlainPathInAHardConstraintDeadlock) {
 }
 
 TEST(Controller, FastPathEqualsThePlainPathInADeadlockOfEmptyCells) {
-  // Table 1's eight quadcopters swapping antipodes on a circle, robust, decentralized, hard rows
-  // only: they jam around the centre, where some buffered Voronoi cells are empty (three others
-  // closer than D + margin), so the plain QP has no solution step after step while no single
-  // row, and no multiplier aggregate of the relaxed QP, proves it. The fast path then proves it
-  // by the cell of one predicted step (certify_by_cells) instead of running the plain QP to its
-  // failure. Same positions as the plain path (every row, plain QP first, then the relaxed QP)
-  // to 1e-9 at every step, with many relaxed steps.
+  // Twelve quadcopters swapping antipodes on a circle of radius 2 m, robust, distributed, hard
+  // rows only: they jam around the centre, where the rows of some predicted step have no common
+  // point in the reachable box (the buffered Voronoi planes of several others' plans), so the
+  // plain QP has no solution while no single row, and no multiplier aggregate of the relaxed QP,
+  // proves it. The fast path then proves it by the cell of one predicted step (certify_by_cells:
+  // 13 times in this run, counted when the test was written) instead of running the plain QP to
+  // its failure. Same positions as the plain path (every row, plain QP first, then the relaxed
+  // QP) to 1e-9 at every step, with many relaxed steps. (Table 1's eight quadcopters,
+  // decentralized, used to jam so before issue 13; the safety cells keep every pair D + margin
+  // apart now, and those cells are no longer empty.)
   ControllerSettings s;
   s.apply_formulation_defaults(Formulation::kRobust);
-  s.architecture = Architecture::kDecentralized;
+  s.architecture = Architecture::kDistributed;
   s.collision.constraints = ConstraintMode::kHard;
   s.connectivity.constraints = ConstraintMode::kNone;
   s.velocity_min = Eigen::Vector3d::Constant(-3.0);
@@ -401,11 +414,11 @@ TEST(Controller, FastPathEqualsThePlainPathInADeadlockOfEmptyCells) {
   testing::Scenario fast;
   fast.settings = s;
   const double kPi = 3.141592653589793;
-  for (int i = 0; i < 8; ++i) {
-    const double a = kPi / 4 * i;
-    fast.starts.emplace_back(1.0 + std::sqrt(2.0) * std::cos(a), 1.0 + std::sqrt(2.0) * std::sin(a), 1.0);
+  for (int i = 0; i < 12; ++i) {
+    const double a = kPi / 6 * i;
+    fast.starts.emplace_back(1.0 + 2.0 * std::cos(a), 1.0 + 2.0 * std::sin(a), 1.0);
   }
-  for (int i = 0; i < 8; ++i) fast.goals.push_back(fast.starts[(i + 4) % 8]);
+  for (int i = 0; i < 12; ++i) fast.goals.push_back(fast.starts[(i + 6) % 12]);
   fast.noise = 0.01;
   fast.seed = 3;
   fast.steps = 120;

@@ -124,7 +124,7 @@ TEST(RateLimit, TinyQPEqualsBruteForceOnBothPaths) {
   StepInput in;
   in.position = Eigen::Vector3d(0, 0, 1);
   in.obstacles = obs;
-  Eigen::Vector3d last = Eigen::Vector3d::Zero();
+  Eigen::Vector3d last = Eigen::Vector3d::Zero(), last_ref = Eigen::Vector3d::Zero();
   int steps_rate_active = 0, steps_other_active = 0, compared = 0, not_optimal = 0;
   double worst = 0.0;
   for (int k = 0; k < 40; ++k) {
@@ -143,14 +143,16 @@ TEST(RateLimit, TinyQPEqualsBruteForceOnBothPaths) {
     if (!both_optimal) {
       // A relaxed step's slack sets may differ between the paths by construction; the loop goes on
       // from the reference path's command on both.
-      last = ur;
+      last = last_ref = ur;
       in.position += s.period * ur;
       continue;
     }
     // The rate rows built here are rows of the QP handed over (exactly), and nothing else but
     // the column's rows (one per predicted step).
-    const Rows mine = rate_rows(2, a_max * s.period, last);
-    ASSERT_EQ(qp.A.rows(), 12 + 3) << "step " << k;
+    // (u(k-1) of the reference path's own last command: the two paths' commands agree to 1e-9, not bit for bit)
+    const Rows mine = rate_rows(2, a_max * s.period, last_ref);
+    // (and, robust, the column's safety cell: one row on the first input, issue 13)
+    ASSERT_EQ(qp.A.rows(), 12 + 3 + 1) << "step " << k;
     std::vector<int> order;
     for (int r = 0; r < 12; ++r) {
       int found = -1;
@@ -160,8 +162,9 @@ TEST(RateLimit, TinyQPEqualsBruteForceOnBothPaths) {
       order.push_back(found);
     }
     // G: my rate rows first, then the QP's other rows; groups {+,-} per rate row, then singles.
-    Eigen::MatrixXd G(15, 6);
-    Eigen::VectorXd h(15);
+    const int rows = static_cast<int>(qp.A.rows());
+    Eigen::MatrixXd G(rows, 6);
+    Eigen::VectorXd h(rows);
     G.topRows(12) = mine.A;
     h.head(12) = mine.b;
     int row = 12;
@@ -172,7 +175,7 @@ TEST(RateLimit, TinyQPEqualsBruteForceOnBothPaths) {
       }
     std::vector<std::vector<int>> groups;
     for (int r = 0; r < 12; r += 2) groups.push_back({r, r + 1});
-    for (int r = 12; r < 15; ++r) groups.push_back({r});
+    for (int r = 12; r < rows; ++r) groups.push_back({r});
     int ar = 0, ao = 0;
     const Eigen::VectorXd oracle = brute_force(qp.H, qp.f, G, h, groups, ar, ao, 12);
     ASSERT_TRUE(oracle.allFinite()) << "step " << k;
@@ -181,12 +184,17 @@ TEST(RateLimit, TinyQPEqualsBruteForceOnBothPaths) {
     steps_other_active += ao > 0;
     ++compared;
     last = uf;
+    last_ref = ur;
     in.position += s.period * uf;
   }
   std::printf("tiny QP: %d steps compared (%d not optimal), rate rows active in %d, column rows in %d, worst difference %.2e\n",
               compared, not_optimal, steps_rate_active, steps_other_active, worst);
-  EXPECT_EQ(not_optimal, 0);
-  EXPECT_EQ(compared, 40);
+  // With Hp = 3 the plan sees the column too late to brake within the rate limit: at the column
+  // the safety cell (issue 13: x(k+1) stays D + margin off the column) and the rate rows conflict,
+  // and the relaxed QP keeps the cell and gives up the rate limit (3 steps). Those are skipped.
+  EXPECT_LE(not_optimal, 5);
+  EXPECT_EQ(compared + not_optimal, 40);
+  EXPECT_GE(compared, 35);
   EXPECT_LT(worst, 1e-9);
   EXPECT_GE(steps_rate_active, 5);
   EXPECT_GE(steps_other_active, 3);

@@ -26,14 +26,24 @@ Eigen::Matrix3Xd columns(const Eigen::VectorXd& v) { return Eigen::Map<const Eig
 Eigen::VectorXd stacked(const Eigen::Matrix3Xd& m) { return Eigen::Map<const Eigen::VectorXd>(m.data(), m.size()); }
 
 TEST(Horizon, MatchesDensePredictionMatricesOfA4) {
+  // Both ends of a plan: the last input held to Hp (Eq. 8, the paper's) and at rest after Hu
+  // (the robust formulation's, issue 13).
   std::mt19937 rng(kSeed);
+  for (bool rest : {false, true})
   for (auto [hp, hu] : {std::pair{15, 10}, std::pair{5, 5}, std::pair{7, 1}, std::pair{25, 10}}) {
-    const Horizon h(hp, hu, 0.1);
+    const Horizon h(hp, hu, 0.1, rest);
     const Eigen::MatrixXd PU = dense_pu(h);
     const Eigen::VectorXd U = random_vector(3 * hu, rng);
     const Eigen::Vector3d x0(0.3, -1.0, 2.0);
     Eigen::Matrix3Xd X(3, hp);
     h.positions(x0, U, X);
+    // Eq. 8 by hand: u'(k+q) = u_q for q < Hu, then u_{Hu-1} held or 0.
+    Eigen::Vector3d x = x0;
+    for (int t = 0; t < hp; ++t) {
+      const Eigen::Vector3d u = t < hu ? Eigen::Vector3d(U.segment<3>(3 * t)) : rest ? Eigen::Vector3d::Zero() : Eigen::Vector3d(U.segment<3>(3 * (hu - 1)));
+      x += 0.1 * u;
+      EXPECT_LT((X.col(t) - x).norm(), 1e-12) << "Hp " << hp << " Hu " << hu << " rest " << rest << " t " << t;
+    }
     // Eq. A.3: P_X x0 + P_U U with P_X = 1 (x) I3.
     const Eigen::VectorXd expected = Eigen::VectorXd(PU * U) + x0.replicate(hp, 1);
     EXPECT_LT((stacked(X) - expected).norm(), 1e-12) << "Hp " << hp << " Hu " << hu;

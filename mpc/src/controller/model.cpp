@@ -102,8 +102,7 @@ std::vector<RateRow> rate_rows(const ControllerSettings& s);  // rate.cpp
 
 Model::Model(const ControllerSettings& settings, const FormationData& formation)
     : s(settings), fm(formation), cap(settings),
-      hz(settings.prediction_horizon, settings.control_horizon, settings.period,
-         settings.formulation == Formulation::kRobust),
+      hz(settings.prediction_horizon, settings.control_horizon, settings.period, settings.plans_end_at_rest()),
       hp(settings.prediction_horizon), hu(settings.control_horizon), n(3 * settings.control_horizon),
       T(settings.period), agent_id(formation.id) {
   col_hard = hard(s.collision.constraints);

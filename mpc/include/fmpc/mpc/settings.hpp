@@ -90,6 +90,10 @@ struct ControllerSettings {
   void validate() const;
   //! True if any acceleration bound is finite (the rate rows exist).
   bool rate_limited() const;
+  //! The robust formulation's plans end at rest after Hu steps (issue 13: a plan the next step
+  //! can always fall back to, and no self-sustaining drift of the distributed consensus); the
+  //! paper's hold their last input to Hp (Eq. 8). terms::Horizon::rest.
+  bool plans_end_at_rest() const { return formulation == Formulation::kRobust; }
 };
 
 const char* to_string(Formulation);
