@@ -6,6 +6,7 @@
 
 #if defined(FMPC_NET_RUNTIME)
 #include <fmpc/net/runtime.hpp>
+#include <fmpc/net/security.hpp>
 #include <fmpc/net/stats.hpp>
 #include <fmpc/sim/metrics.hpp>
 #include <fmpc/sim/scenario.hpp>
@@ -37,7 +38,8 @@ namespace {
 const std::set<std::string> kRuntimeOptions = {
     "--mode", "--domain", "--partition", "--dds-config", "--speed", "--duration", "--drop", "--delay",
     "--stale-after", "--lost-after", "--lost-inflation", "--cmd-timeout", "--step-timeout", "--start-timeout",
-    "--neighbour-positions", "--lease", "--seed"};
+    "--neighbour-positions", "--lease", "--seed", "--secure", "--envelope-margin", "--quarantine",
+    "--interface", "--peers"};
 
 std::set<std::string> with(std::set<std::string> s, std::initializer_list<std::string> more) {
   s.insert(more);
@@ -52,6 +54,22 @@ net::RuntimeOptions runtime_options(const ArgParser& p) {
   o.dds.config = p.value("--dds-config").value_or("");
   o.dds = net::with_environment(o.dds);
   o.dds.lease_duration = p.number("--lease", o.dds.lease_duration);
+  o.dds.interface = p.value("--interface").value_or(o.dds.interface);
+  if (const auto peers = p.value("--peers")) {
+    std::string item;
+    for (char c : *peers + ",") {
+      if (c != ',') {
+        item += c;
+      } else if (!item.empty()) {
+        o.dds.peers.push_back(item);
+        item.clear();
+      }
+    }
+  }
+  o.dds.keystore = p.value("--secure").value_or("");
+  if (p.value("--secure") && o.dds.keystore.empty()) throw std::invalid_argument("--secure: needs a keystore directory");
+  o.envelope_margin = p.number("--envelope-margin", o.envelope_margin);
+  o.quarantine = p.number("--quarantine", o.quarantine);
   o.speed = p.number("--speed", o.speed);
   o.duration = p.number("--duration", -1.0);
   o.drop = p.number("--drop", 0.0);
@@ -239,8 +257,42 @@ std::string load_average() {
 
 }  // namespace
 
+int cmd_keys(const Args& args) {
+  if (args.empty() || (args[0] != "init" && args[0] != "add"))
+    throw std::invalid_argument("usage: fmpc keys init DIR | fmpc keys add DIR (--agents N | --scenario FILE) [--days D]");
+  const Args rest(args.begin() + 1, args.end());
+  const ArgParser p(rest, {"--agents", "--scenario", "--days"}, {});
+  if (p.positionals().size() != 1) throw std::invalid_argument("keys " + args[0] + ": needs exactly one keystore directory");
+  const std::string dir = p.positionals()[0];
+  const int days = static_cast<int>(p.integer("--days", 3650));
+  if (args[0] == "init") {
+    if (p.value("--agents") || p.value("--scenario")) throw std::invalid_argument("keys init: --agents and --scenario belong to keys add");
+    net::keys_init(dir, days);
+    std::printf("keys: swarm CA and signed governance in %s (public/, private/, enclaves/governance.p7s)\n", dir.c_str());
+    return 0;
+  }
+  int n = 0;
+  std::vector<int> uncontrolled;
+  if (p.value("--scenario")) {
+    if (p.value("--agents")) throw std::invalid_argument("keys add: give --agents or --scenario, not both");
+    const auto sc = sim::load_scenario(*p.value("--scenario"));
+    n = sc.size();
+    for (int i = 0; i < n; ++i)
+      if (!sc.agents[i].controlled) uncontrolled.push_back(i);
+  } else {
+    if (!p.value("--agents")) throw std::invalid_argument("keys add: --agents N or --scenario FILE is required");
+    n = static_cast<int>(p.integer("--agents", 0));
+  }
+  const auto grants = net::swarm_grants(n, uncontrolled);
+  net::keys_add(dir, grants, days);
+  std::printf("keys: %zu enclaves in %s/enclaves:", grants.size(), dir.c_str());
+  for (const auto& g : grants) std::printf(" %s", g.enclave.c_str());
+  std::printf("\n");
+  return 0;
+}
+
 int cmd_bench_dds(const Args& args) {
-  const ArgParser p(args, {"--agents", "--seconds", "--out", "--domain", "--rate", "--baseline"}, {});
+  const ArgParser p(args, {"--agents", "--seconds", "--out", "--domain", "--rate", "--baseline", "--secure"}, {});
   const int n = static_cast<int>(p.integer("--agents", 16));
   const double seconds = p.number("--seconds", 60.0);
   const double rate = p.number("--rate", 10.0);
@@ -282,6 +334,7 @@ int cmd_bench_dds(const Args& args) {
   lo.runtime.mode = net::TimingMode::kRealtime;
   lo.runtime.dds.domain = static_cast<int>(p.integer("--domain", 0));
   lo.runtime.dds = net::with_environment(lo.runtime.dds);
+  lo.runtime.dds.keystore = p.value("--secure").value_or("");
   lo.out = out;
   lo.timeout = seconds * 2 + 120;
   std::unique_ptr<SleepBaseline> baseline;
@@ -370,6 +423,7 @@ int cmd_agent(const Args&) { return no_dds("agent"); }
 int cmd_world(const Args&) { return no_dds("world"); }
 int cmd_launch(const Args&) { return no_dds("launch"); }
 int cmd_bench_dds(const Args&) { return no_dds("bench dds"); }
+int cmd_keys(const Args&) { return no_dds("keys"); }
 }  // namespace fmpc::app
 
 #endif

@@ -20,6 +20,7 @@ int cmd_bench_step(const Args& args);  // fmpc bench step [--json FILE]         
 int cmd_agent(const Args& args);       // fmpc agent SCENARIO --id I                              (cmd_net.cpp)
 int cmd_world(const Args& args);       // fmpc world SCENARIO                                     (cmd_net.cpp)
 int cmd_launch(const Args& args);      // fmpc launch SCENARIO [--out DIR] [--mode ...] [faults]  (cmd_net.cpp)
-int cmd_bench_dds(const Args& args);   // fmpc bench dds [--agents 16] [--seconds 60]             (cmd_net.cpp)
+int cmd_bench_dds(const Args& args);   // fmpc bench dds [--agents 16] [--seconds 60] [--secure DIR] (cmd_net.cpp)
+int cmd_keys(const Args& args);        // fmpc keys init DIR | keys add DIR --agents N            (cmd_net.cpp)
 
 }  // namespace fmpc::app

@@ -14,10 +14,23 @@ target_link_libraries(fmpc_net_msgs PRIVATE fmpc_net_idl)
 target_link_libraries(fmpc_net_msgs PUBLIC CycloneDDS::ddsc)
 target_include_directories(fmpc_net_msgs PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 
-add_library(fmpc_net src/config.cpp src/dds.cpp src/convert.cpp src/validate.cpp src/stats.cpp src/process.cpp)
+add_library(fmpc_net src/config.cpp src/dds.cpp src/convert.cpp src/validate.cpp src/stats.cpp src/process.cpp
+                     src/security.cpp)
 add_library(fmpc::net ALIAS fmpc_net)
 target_include_directories(fmpc_net PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(fmpc_net PUBLIC fmpc::mpc fmpc_net_msgs CycloneDDS::ddsc PRIVATE fmpc_warnings)
+
+# DDS Security: Cyclone's builtin plugins. Debian's libddsc0debian keeps them in a directory of
+# their own (libddsc0debian/), outside the dynamic linker's path, so their full path goes into
+# the configuration (security.cpp). Not found: the plain names, for a Cyclone installed elsewhere.
+find_library(FMPC_DDS_SECURITY_AUTH NAMES dds_security_auth PATH_SUFFIXES libddsc0debian)
+if(FMPC_DDS_SECURITY_AUTH)
+  get_filename_component(fmpc_dds_security_libdir "${FMPC_DDS_SECURITY_AUTH}" DIRECTORY)
+  set_source_files_properties(src/security.cpp PROPERTIES COMPILE_DEFINITIONS "FMPC_DDS_SECURITY_LIBDIR=\"${fmpc_dds_security_libdir}\"")
+  message(STATUS "DDS Security plugins: ${fmpc_dds_security_libdir}")
+else()
+  message(STATUS "DDS Security plugins: not found next to libddsc; Cyclone will search its library path")
+endif()
 
 # The processes (agent, world, launch) need the simulator's scenarios, plants and metrics.
 if(TARGET fmpc_sim)

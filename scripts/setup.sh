@@ -6,7 +6,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libyaml-cpp-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
-  cyclonedds-dev cyclonedds-tools
+  cyclonedds-dev cyclonedds-tools openssl iproute2
   libmujoco-dev libqhull-dev libegl-dev libgl-dev ffmpeg
   python3 python3-matplotlib python3-numpy python3-yaml
 )

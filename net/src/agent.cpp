@@ -9,6 +9,7 @@
 #include <fmpc/net/dds.hpp>
 #include <fmpc/net/inbox.hpp>
 #include <fmpc/net/runtime.hpp>
+#include <fmpc/net/security.hpp>
 #include <fmpc/net/stats.hpp>
 #include <fmpc/net/topics.hpp>
 #include <fmpc/net/validate.hpp>
@@ -94,7 +95,9 @@ class Agent {
                                                      sc.steps() + sc.controller.prediction_horizon + 1)[id];
     }
     controller_ = std::make_unique<Controller>(sc.controller, f);
-    validator_ = std::make_unique<MessageValidator>(id, n_, nb, opt.future_tolerance);
+    const MessageBounds bounds = bounds_of(sc, opt);
+    validator_ = std::make_unique<MessageValidator>(id, n_, nb, opt.future_tolerance, bounds, opt.quarantine);
+    pose_validator_ = std::make_unique<PoseValidator>(n_, sc.dt, opt.future_tolerance, bounds, opt.quarantine);
     const std::uint64_t seed = (opt.seed != 0 ? opt.seed : sc.seed) * 0x9E3779B97F4A7C15ULL + static_cast<std::uint64_t>(id) + 1;
     rng_.seed(seed);
 
@@ -105,7 +108,7 @@ class Agent {
     have_pose_.assign(n_, false);
     for (int j = 0; j < n_; ++j) {
       if (j != id && !sensing_needed()) continue;
-      poses_[j] = std::make_unique<Reader<PoseMsg>>(participant, pose_topic(j), kPoseQos);
+      poses_[j] = std::make_unique<Reader<PoseMsg>>(participant, pose_topic(j), kPoseReaderQos);
       node_->waitset().attach(poses_[j]->condition());
     }
     enable_matched_status(poses_[id]->get(), false);
@@ -190,32 +193,13 @@ class Agent {
     for (auto& sp : neighbours_) sp->matched = sp->reader.matched();
     for (int j = 0; j < n_; ++j) {
       if (!poses_[j]) continue;
-      poses_[j]->take([&](const PoseMsg& p, const dds_sample_info_t& info) {
-        if (p.id != j || !std::isfinite(p.stamp) || !std::isfinite(p.position.x) || !std::isfinite(p.position.y) ||
-            !std::isfinite(p.position.z)) {
-          ++bad_poses_;
-          return;
-        }
-        if (j == id_ && info.instance_state != DDS_IST_ALIVE) pose_ended_ = true;  // its last pose
-        if (have_pose_[j] && p.stamp <= pose_[j].stamp) return;
-        pose_[j] = p;
-        have_pose_[j] = true;
-        if (j == id_ && opt_.mode == TimingMode::kRealtime) {
-          // The mocap's clock: t = 0 at epoch. Its poses are written at or after their ticks, so
-          // the earliest (source time - stamp) seen is the best estimate: a late first pose (the
-          // start-up is the busiest time) must not shift every later tick of this agent.
-          const dds_time_t epoch = info.source_timestamp - static_cast<dds_time_t>(p.stamp / opt_.speed * 1e9);
-          if (epoch_ns_ == 0) {
-            epoch_ns_ = epoch;
-            realtime_start_ = p.stamp;
-          } else {
-            epoch_ns_ = std::min(epoch_ns_, epoch);
-            pose_delay_.record(static_cast<double>(dds_time() - wall_of(p.stamp)) * 1e-3);
-          }
-        }
-      }, [&](const dds_sample_info_t& info) {
-        if (j == id_ && info.instance_state != DDS_IST_ALIVE) pose_ended_ = true;
-      });
+      poses_[j]->take([&](const PoseMsg& p, const dds_sample_info_t& info) { take_pose(j, p, info); },
+                      [&](const dds_sample_info_t& info) {
+                        // The pose source's end of the run (unregistered after its last pose):
+                        // only the writer whose poses this agent flies by may end it.
+                        if (j == id_ && info.instance_state != DDS_IST_ALIVE && info.publication_handle == pose_writer_)
+                          pose_ended_ = true;
+                      });
     }
     const double now = validation_now();
     for (auto& sp : neighbours_) {
@@ -228,9 +212,9 @@ class Agent {
         // Lockstep: stale means not newer than the last state handed to the controller (or a
         // duplicate of one waiting), so that a state arriving after a newer one (a late reader's
         // history) still takes its turn; realtime: not newer than the last accepted.
-        const Verdict v = opt_.mode == TimingMode::kLockstep
-                              ? validator_->check(scratch_, s.id, now, s.inbox.stale_floor(scratch_.stamp))
-                              : validator_->check(scratch_, s.id, now);
+        const double floor = opt_.mode == TimingMode::kLockstep ? s.inbox.stale_floor(scratch_.stamp)
+                                                                : validator_->last_stamp(s.id);
+        const Verdict v = validator_->check(scratch_, s.id, now, floor, info.publication_handle, dds_time());
         if (v != Verdict::kAccepted) return;
         if (opt_.drop > 0.0 && uniform_(rng_) < opt_.drop) {
           ++dropped_injected_;
@@ -243,6 +227,53 @@ class Agent {
       });
     }
   }
+
+  //! One pose sample of quadcopter j: judged (validate.hpp; in realtime also against this
+  //! agent's clock), then kept as j's latest pose if accepted.
+  void take_pose(int j, const PoseMsg& p, const dds_sample_info_t& info) {
+    const dds_time_t wall = dds_time();
+    const PoseSample sample{p.id, p.step, p.stamp, from_dds(p.position)};
+    const double inf = std::numeric_limits<double>::infinity();
+    double earliest = -inf, latest = sc_.duration + dt_;  // before this agent's clock runs: any stamp of the run
+    if (opt_.mode == TimingMode::kLockstep) {
+      if (have_pose_[id_]) latest = pose_[id_].stamp + dt_;  // the world is at most a step ahead
+    } else if (epoch_ns_ != 0) {
+      latest = now_sim();
+      earliest = latest - opt_.lost_after;
+      // The clock the pose claims (source time - stamp) must be this agent's: a pose cannot move
+      // it, and one that disagrees is not from the motion capture the agent flies by.
+      const double skew_s = static_cast<double>(info.source_timestamp - wall_of(p.stamp)) * 1e-9;
+      if (std::isfinite(p.stamp) && !(std::abs(skew_s) <= clock_tolerance())) {
+        pose_validator_->reject(Verdict::kStampWindow, info.publication_handle, wall);
+        return;
+      }
+    } else {
+      // No clock yet: the pose's source time must be this host's now (within the lease).
+      const double age_s = static_cast<double>(wall - info.source_timestamp) * 1e-9;
+      if (!(age_s >= -opt_.future_tolerance && age_s <= opt_.dds.lease_duration)) {
+        pose_validator_->reject(Verdict::kStampWindow, info.publication_handle, wall);
+        return;
+      }
+    }
+    if (pose_validator_->check(sample, j, earliest, latest, info.publication_handle, wall) != Verdict::kAccepted) return;
+    pose_[j] = p;
+    have_pose_[j] = true;
+    if (j == id_) pose_writer_ = info.publication_handle;
+    if (j == id_ && info.instance_state != DDS_IST_ALIVE) pose_ended_ = true;  // its last pose
+    if (opt_.mode != TimingMode::kRealtime) return;
+    if (epoch_ns_ == 0) {
+      // The mocap's clock, t = 0 at epoch, fixed once from the first accepted pose: the world
+      // writes each pose with its tick time as source timestamp, so this is exact however late
+      // the write ran; no later message changes it (poses that disagree are rejected above).
+      epoch_ns_ = info.source_timestamp - static_cast<dds_time_t>(p.stamp / opt_.speed * 1e9);
+      realtime_start_ = p.stamp;
+    } else if (j == id_) {
+      pose_delay_.record(static_cast<double>(wall - wall_of(p.stamp)) * 1e-3);
+    }
+  }
+
+  //! [s] how far a pose's source time may be from this agent's clock (rounding, a real mocap's jitter).
+  double clock_tolerance() const { return std::max(0.002, 0.1 * dt_ / opt_.speed); }
 
   double validation_now() const {
     if (opt_.mode == TimingMode::kRealtime) return epoch_ns_ != 0 ? now_sim() : std::numeric_limits<double>::infinity();
@@ -546,7 +577,13 @@ class Agent {
     j["stale"] = c.stale();
     j["dropped_injected"] = dropped_injected_;
     j["queue_overflow"] = queue_overflow_;
-    j["bad_poses"] = bad_poses_;
+    const auto& pc = pose_validator_->counters();
+    nlohmann::json pose_reasons = nlohmann::json::object();
+    for (int v = 1; v < kVerdictCount; ++v)
+      if (v != static_cast<int>(Verdict::kStale)) pose_reasons[to_string(static_cast<Verdict>(v))] = pc.by_verdict[v];
+    j["poses"] = {{"accepted", pc.accepted()}, {"stale", pc.stale()}, {"dropped_invalid", pc.invalid()},
+                  {"invalid_by_reason", pose_reasons}, {"writers_quarantined", pose_validator_->quarantine().added()}};
+    j["writers_quarantined"] = validator_->quarantine().added();
     j["latency_us"] = {{"count", latency_.count()}, {"p50", latency_.quantile(0.5)}, {"p99", latency_.quantile(0.99)},
                        {"max", latency_.max()}};
     nlohmann::json bins = nlohmann::json::object();  // sparse, for merging in messages.json
@@ -605,6 +642,8 @@ class Agent {
   const double dt_;
   std::unique_ptr<Controller> controller_;
   std::unique_ptr<MessageValidator> validator_;
+  std::unique_ptr<PoseValidator> pose_validator_;
+  dds_instance_handle_t pose_writer_ = 0;  //!< the writer of the last accepted own pose
   std::mt19937_64 rng_;
   std::uniform_real_distribution<double> uniform_{0.0, 1.0};
 
@@ -636,7 +675,7 @@ class Agent {
   AgentStateMsg state_out_{};
   VelocityCommandMsg cmd_out_{};
 
-  std::int64_t received_ = 0, dropped_injected_ = 0, queue_overflow_ = 0, bad_poses_ = 0;
+  std::int64_t received_ = 0, dropped_injected_ = 0, queue_overflow_ = 0;
   std::int64_t sent_states_ = 0, sent_cmds_ = 0, steps_ = 0, missed_deadlines_ = 0, stale_pose_ticks_ = 0;
   std::array<std::int64_t, 3> statuses_{};
   std::array<std::int64_t, 3> misses_by_kind_{};
@@ -659,7 +698,9 @@ int run_agent(const sim::Scenario& scenario, int id, const RuntimeOptions& optio
   if (!scenario.agents[id].controlled)
     throw std::invalid_argument("--id: quadcopter " + std::to_string(id) + " is not controlled (the world holds it)");
   check_supported(scenario);
-  Agent agent(with_duration(scenario, options), id, options);
+  RuntimeOptions o = options;
+  o.dds = in_enclave(o.dds, agent_enclave(id));
+  Agent agent(with_duration(scenario, o), id, o);
   return agent.run();
 }
 

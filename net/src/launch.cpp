@@ -8,6 +8,7 @@
 #include <fmpc/net/dds.hpp>
 #include <fmpc/net/process.hpp>
 #include <fmpc/net/runtime.hpp>
+#include <fmpc/net/security.hpp>
 #include <fmpc/net/stats.hpp>
 #include <fmpc/net/topics.hpp>
 #include <fmpc/sim/metrics.hpp>
@@ -18,6 +19,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -44,7 +46,15 @@ std::vector<std::string> runtime_args(const RuntimeOptions& o) {
                                 "--lost-inflation", num(o.lost_inflation), "--cmd-timeout", num(o.cmd_timeout),
                                 "--step-timeout", num(o.step_timeout), "--start-timeout", num(o.start_timeout),
                                 "--neighbour-positions", o.neighbour_positions,
-                                "--lease", num(o.dds.lease_duration)};
+                                "--lease", num(o.dds.lease_duration), "--envelope-margin", num(o.envelope_margin),
+                                "--quarantine", num(o.quarantine)};
+  if (!o.dds.keystore.empty()) a.insert(a.end(), {"--secure", o.dds.keystore});
+  if (o.dds.interface != "lo") a.insert(a.end(), {"--interface", o.dds.interface});
+  if (!o.dds.peers.empty()) {
+    std::string peers;
+    for (const auto& q : o.dds.peers) peers += (peers.empty() ? "" : ",") + q;
+    a.insert(a.end(), {"--peers", peers});
+  }
   if (o.duration > 0) a.insert(a.end(), {"--duration", num(o.duration)});
   if (o.seed != 0) a.insert(a.end(), {"--seed", std::to_string(o.seed)});
   if (!o.dds.config.empty()) a.insert(a.end(), {"--dds-config", o.dds.config});
@@ -82,16 +92,14 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
   for (const auto& k : lo.kills)
     if (k.agent < 0 || k.agent >= sc.size() || !sc.agents[k.agent].controlled)
       throw std::invalid_argument("--kill: agent " + std::to_string(k.agent) + " is not a controlled quadcopter");
-  if (lo.runtime.dds.partition.empty())  // isolate this run from any other on the host
-    lo.runtime.dds.partition = "fmpc-launch-" + std::to_string(getpid()) + "-" +
-                               std::to_string(std::chrono::steady_clock::now().time_since_epoch().count() % 1000000007);
+  // No partition unless asked for: a ROS 2 node on the same domain sees the run (docs/dds.md).
   const std::string exe = lo.executable.empty() ? self_executable() : lo.executable;
   const std::string logs = lo.out + "/logs";
   std::filesystem::create_directories(logs);
   for (const auto& e : std::filesystem::directory_iterator(logs)) std::filesystem::remove(e.path());
   const auto common = runtime_args(lo.runtime);
 
-  Node node(lo.runtime.dds);  // SIGTERM / SIGINT: stop the children, then leave; poses: the simulated time
+  Node node(in_enclave(lo.runtime.dds, kLauncherEnclave));  // SIGTERM / SIGINT: stop the children, then leave; poses: the simulated time
   const int watched = lo.kills.empty() ? 0 : lo.kills.front().agent;
   Reader<PoseMsg> clock(node.participant(), pose_topic(watched), kPoseQos);
   WaitSet& ws = node.waitset();
@@ -124,13 +132,19 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
   for (const auto& k : lo.kills) faults.push_back({k});
 
   double t = -1.0;
+  dds_instance_handle_t clock_writer = 0;
   bool timed_out = false, interrupted = false;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(lo.timeout);
   std::vector<std::string> problems;
   for (;;) {
     ws.wait(DDS_MSECS(100));
     const double t_before = t;
-    clock.take([&](const PoseMsg& p, const dds_sample_info_t&) { t = std::max(t, p.stamp); });
+    // The launcher's clock follows the poses of the world it started (the first writer heard),
+    // so that another writer on that topic cannot trigger the faults early.
+    clock.take([&](const PoseMsg& p, const dds_sample_info_t& info) {
+      if (clock_writer == 0) clock_writer = info.publication_handle;
+      if (info.publication_handle == clock_writer && std::isfinite(p.stamp)) t = std::max(t, p.stamp);
+    });
     if (t > t_before && lo.on_time) lo.on_time(t);
     if (world.wait(0.0)) break;
     if (detail::stop_requested()) {
@@ -219,9 +233,39 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
                  {"dropped_injected", dropped},
                  {"missed_deadlines", missed},
                  {"latency_us", {{"count", latency.count()}, {"p50", latency.quantile(0.5)}, {"p99", latency.quantile(0.99)}, {"max", latency.max()}}}};
+  // The flight itself (docs/dds.md, "Exit codes"): a run that ended but failed is a failure too.
+  const nlohmann::json summary = read_json(lo.out + "/summary.json");
+  if (!summary.is_object()) {
+    problems.push_back("no trajectory recorded (" + lo.out + "/summary.json missing)");
+  } else {
+    if (summary.value("collisions", 0) > 0)
+      problems.push_back("collision: " + std::to_string(summary.value("collisions", 0)) +
+                         " quadcopter-steps closer than D = " + num(sc.controller.collision.safety_distance) + " m");
+    if (summary.value("connectivity_violations", 0) > 0)
+      problems.push_back("connectivity: " + std::to_string(summary.value("connectivity_violations", 0)) +
+                         " edge-steps farther than E = " + num(sc.controller.connectivity.max_distance) + " m");
+    if (!summary.contains("converged_step") || summary["converged_step"].is_null())
+      problems.push_back("formation not reached: final formation error " + num(summary.value("final_formation_error", -1.0)) +
+                         " m > " + num(sc.success.formation_tolerance) + " m at t = " + num(summary.value("final_time", -1.0)) + " s");
+  }
+  auto killed = [&](int j) {
+    for (const auto& f : faults)
+      if (f.kill.agent == j && f.killed) return true;
+    return false;
+  };
+  if (sc.controller.connectivity.constraints != ConstraintMode::kNone)
+    for (const auto& a : list)
+      for (const auto& e : a["lost_links"])
+        if (!killed(e["neighbour"].get<int>()))  // a link to a process the run killed is expected to go
+          problems.push_back("lost link: agent " + std::to_string(a["agent"].get<int>()) + " lost neighbour " +
+                             std::to_string(e["neighbour"].get<int>()) + " at t = " + num(e["lost_at"].get<double>()) + " s");
+  for (const auto& f : faults)
+    if (f.killed && !f.restarted)
+      problems.push_back("agent " + std::to_string(f.kill.agent) + " killed at t = " + num(f.killed_at) + " s and not restarted");
   m["problems"] = problems;
+  m["success"] = problems.empty();
   sim::write_file_atomic(lo.out + "/messages.json", m.dump(2) + "\n");
-  for (const auto& p : problems) std::fprintf(stderr, "fmpc launch: %s\n", p.c_str());
+  for (const auto& p : problems) std::fprintf(stderr, "fmpc launch: run failed: %s\n", p.c_str());
   return problems.empty() ? 0 : 1;
 }
 

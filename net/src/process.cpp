@@ -20,6 +20,7 @@ namespace fmpc::net {
 
 namespace {
 int pidfd_open(pid_t pid) { return static_cast<int>(syscall(SYS_pidfd_open, pid, 0)); }
+constexpr unsigned kCloseRangeCloexec = 1U << 2;  // CLOSE_RANGE_CLOEXEC (linux/close_range.h)
 }  // namespace
 
 ChildProcess ChildProcess::spawn(const std::vector<std::string>& argv, bool new_group, const std::string& out_path,
@@ -47,6 +48,10 @@ ChildProcess ChildProcess::spawn(const std::vector<std::string>& argv, bool new_
       const int fd = open(err_path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
       if (fd >= 0) dup2(fd, 2);
     }
+    // Nothing but stdin, stdout and stderr crosses exec: Cyclone's sockets and every other
+    // descriptor of the parent get close-on-exec (close_range, Linux 5.11; else one by one).
+    if (syscall(SYS_close_range, 3U, ~0U, kCloseRangeCloexec) != 0)
+      for (int fd = 3; fd < 65536; ++fd) fcntl(fd, F_SETFD, FD_CLOEXEC);
     execv(cargv[0], cargv.data());
     _exit(127);
   }

@@ -5,6 +5,7 @@
 #include <sys/resource.h>
 
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -36,6 +37,10 @@ void RuntimeOptions::validate() const {
   positive(cmd_timeout, "--cmd-timeout");
   positive(step_timeout, "--step-timeout");
   positive(start_timeout, "--start-timeout");
+  if (!(envelope_margin >= 0.0 && envelope_margin < 1e6))
+    throw std::invalid_argument("--envelope-margin: " + std::to_string(envelope_margin) + " must be in [0, 1e6) m");
+  if (!(quarantine >= 0.0 && quarantine <= 3600.0))
+    throw std::invalid_argument("--quarantine: " + std::to_string(quarantine) + " must be in [0, 3600] s");
   if (neighbour_positions != "mocap" && neighbour_positions != "message")
     throw std::invalid_argument("--neighbour-positions: '" + neighbour_positions + "' must be mocap or message");
   if (duration == 0.0 || std::isnan(duration)) throw std::invalid_argument("--duration: must be positive");
@@ -54,6 +59,45 @@ Node::~Node() { detail::set_stop_guard(0); }
 
 void enable_matched_status(dds_entity_t e, bool writer) {
   dds_set_status_mask(e, writer ? DDS_PUBLICATION_MATCHED_STATUS : DDS_SUBSCRIPTION_MATCHED_STATUS);
+}
+
+namespace {
+constexpr double kWorkspaceMargin = 1.0;  //!< [m] around a scenario's workspace box (noise, rigid-body overshoot)
+}  // namespace
+
+MessageBounds bounds_of(const sim::Scenario& sc, const RuntimeOptions& o) {
+  MessageBounds b;
+  b.lo = Eigen::Vector3d::Constant(std::numeric_limits<double>::infinity());
+  b.hi = -b.lo;
+  for (const auto& a : sc.agents) {
+    b.lo = b.lo.cwiseMin(a.position);
+    b.hi = b.hi.cwiseMax(a.position);
+    for (const auto& c : sc.agents) {
+      const Eigen::Vector3d settle = c.position - c.displacement + a.displacement;
+      b.lo = b.lo.cwiseMin(settle);
+      b.hi = b.hi.cwiseMax(settle);
+    }
+  }
+  b.lo.array() -= o.envelope_margin;
+  b.hi.array() += o.envelope_margin;
+  if (const auto& w = sc.controller.workspace; w.enabled) {  // the controller keeps them inside it
+    b.lo = w.min.array() - kWorkspaceMargin;
+    b.hi = w.max.array() + kWorkspaceMargin;
+  }
+  const Eigen::Vector3d& vmin = sc.controller.velocity_min;
+  const Eigen::Vector3d& vmax = sc.controller.velocity_max;
+  b.v_min = vmin - 1e-6 * vmin.cwiseAbs().cwiseMax(1.0);
+  b.v_max = vmax + 1e-6 * vmax.cwiseAbs().cwiseMax(1.0);
+  b.max_speed = 1.5 * vmin.cwiseAbs().cwiseMax(vmax.cwiseAbs()).norm();
+  b.jump_margin = 0.05 + 12.0 * std::sqrt(3.0) * sc.noise.position_stddev;
+  b.max_age = o.lost_after + o.delay + 2.0 * sc.dt;
+  b.plan_skew = kMaxHorizon * sc.dt;
+  return b;
+}
+
+DdsOptions in_enclave(DdsOptions o, const std::string& enclave) {
+  if (!o.keystore.empty() && o.enclave.empty()) o.enclave = enclave;
+  return o;
 }
 
 double process_cpu_seconds() {

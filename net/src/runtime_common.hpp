@@ -35,6 +35,8 @@ class Node {
 //! Lets a reader's (writer's) entity wake a wait set when its matched count changes, and only
 //! then (the status is reset by reading the matched count).
 void enable_matched_status(dds_entity_t endpoint, bool writer);
+//! options with `enclave` as its enclave when it has a keystore and no enclave yet.
+DdsOptions in_enclave(DdsOptions options, const std::string& enclave);
 //! User + system CPU time of this process [s].
 double process_cpu_seconds();
 //! Throws std::invalid_argument for scenario features the DDS runtime does not implement.

@@ -8,6 +8,7 @@
 #include <fmpc/net/convert.hpp>
 #include <fmpc/net/dds.hpp>
 #include <fmpc/net/runtime.hpp>
+#include <fmpc/net/security.hpp>
 #include <fmpc/net/stats.hpp>
 #include <fmpc/net/topics.hpp>
 #include <fmpc/sim/metrics.hpp>
@@ -33,6 +34,7 @@ class World {
  public:
   World(const sim::Scenario& sc, const RuntimeOptions& opt) : sc_(sc), opt_(opt), n_(sc.size()), dt_(sc.dt) {
     plant_ = sim::make_plant(sc_);
+    bounds_ = bounds_of(sc_, opt_);
     noise_.seed(sc_.seed * 0x2545F4914F6CDD1DULL + 17);
     node_ = std::make_unique<Node>(opt.dds);
     const Participant& participant = node_->participant();
@@ -43,7 +45,7 @@ class World {
     for (int i = 0; i < n_; ++i) {
       pose_writers_.push_back(std::make_unique<Writer<PoseMsg>>(participant, pose_topic(i), kPoseQos));
       if (sc_.agents[i].controlled) {
-        cmds_[i] = std::make_unique<Reader<VelocityCommandMsg>>(participant, cmd_topic(i), kCmdQos);
+        cmds_[i] = std::make_unique<Reader<VelocityCommandMsg>>(participant, cmd_topic(i), kCmdReaderQos);
         enable_matched_status(cmds_[i]->get(), false);
         node_->waitset().attach(cmds_[i]->condition());
         node_->waitset().attach(cmds_[i]->get());
@@ -84,15 +86,14 @@ class World {
     for (int i = 0; i < n_; ++i) {
       if (!cmds_[i]) continue;
       cmds_[i]->matched();  // resets the matched status
-      cmds_[i]->take([&](const VelocityCommandMsg& c, const dds_sample_info_t&) {
-        if (c.id != i) return;
+      cmds_[i]->take([&](const VelocityCommandMsg& c, const dds_sample_info_t& info) {
+        const dds_time_t wall = dds_time();
+        const Verdict v = quarantine_.holds(info.publication_handle, wall) ? Verdict::kQuarantined : judge(c, i);
+        ++cmd_verdicts_.by_verdict[static_cast<int>(v)];
+        if (quarantines(v)) quarantine_.add(info.publication_handle, wall + static_cast<dds_time_t>(opt_.quarantine * 1e9));
+        if (v != Verdict::kAccepted) return;
         if (c.step < 0) {
           ready_[i] = true;
-          return;
-        }
-        const Eigen::Vector3d v = from_dds(c.velocity);
-        if (!v.allFinite() || !std::isfinite(c.stamp)) {
-          ++bad_cmds_;
           return;
         }
         ++cmds_received_;
@@ -101,6 +102,26 @@ class World {
         have_cmd_[i] = true;
       });
     }
+  }
+
+  //! A command for vehicle i is physically possible (validate.hpp): its topic's id, finite,
+  //! velocity and plan within the velocity limits, stamped k T for its step k, and for a pose
+  //! already published. Step -1 is the agent's "ready".
+  Verdict judge(const VelocityCommandMsg& c, int i) const {
+    if (c.id != i) return Verdict::kWrongTopic;
+    if (c.step == -1) return Verdict::kAccepted;
+    if (c.plan_length < 0 || c.plan_length > kMaxHorizon) return Verdict::kBadPlanLength;
+    const Eigen::Vector3d v = from_dds(c.velocity);
+    if (!v.allFinite() || !std::isfinite(c.stamp)) return Verdict::kNonFinite;
+    for (int s = 0; s < c.plan_length; ++s)
+      if (!from_dds(c.plan[s]).allFinite()) return Verdict::kNonFinite;
+    if (c.step < 0 || !(std::abs(c.stamp - static_cast<double>(c.step) * dt_) <= 1e-6 * std::max(1.0, std::abs(c.stamp))))
+      return Verdict::kStampWindow;
+    if (c.stamp > last_pose_stamp_ + 1e-9) return Verdict::kFuture;  // answers no pose yet published
+    if (!bounds_.velocity_ok(v)) return Verdict::kTooFast;
+    for (int s = 0; s < c.plan_length; ++s)
+      if (!bounds_.velocity_ok(from_dds(c.plan[s]))) return Verdict::kTooFast;
+    return Verdict::kAccepted;
   }
 
   bool wait_ready() {
@@ -322,7 +343,12 @@ class World {
     j["steps"] = traj_.records();
     j["poses_sent"] = poses_sent_;
     j["commands_received"] = cmds_received_;
-    j["invalid_commands"] = bad_cmds_;
+    j["invalid_commands"] = cmd_verdicts_.invalid();
+    nlohmann::json reasons = nlohmann::json::object();
+    for (int v = 1; v < kVerdictCount; ++v)
+      if (v != static_cast<int>(Verdict::kStale)) reasons[to_string(static_cast<Verdict>(v))] = cmd_verdicts_.by_verdict[v];
+    j["invalid_commands_by_reason"] = reasons;
+    j["writers_quarantined"] = quarantine_.added();
     j["held_vehicle_steps"] = held_;
     j["lockstep_timeouts"] = timeouts_;
     j["late_ticks"] = late_ticks_;
@@ -361,7 +387,10 @@ class World {
   std::int64_t unanswered_ = 0;  //!< realtime: vehicle-ticks without the answer to the previous pose
   std::int64_t plan_followed_ = 0;  //!< realtime: vehicle-ticks flown on the latest command's plan
   int settled_ = 0;
-  std::int64_t poses_sent_ = 0, cmds_received_ = 0, bad_cmds_ = 0, held_ = 0, timeouts_ = 0, late_ticks_ = 0;
+  std::int64_t poses_sent_ = 0, cmds_received_ = 0, held_ = 0, timeouts_ = 0, late_ticks_ = 0;
+  MessageBounds bounds_;
+  ValidationCounters cmd_verdicts_;  //!< the commands' verdicts
+  Quarantine quarantine_;            //!< command writers ignored for a while
 };
 
 }  // namespace
@@ -369,7 +398,9 @@ class World {
 int run_world(const sim::Scenario& scenario, const RuntimeOptions& options) {
   options.validate();
   check_supported(scenario);
-  World world(with_duration(scenario, options), options);
+  RuntimeOptions o = options;
+  o.dds = in_enclave(o.dds, kWorldEnclave);
+  World world(with_duration(scenario, o), o);
   return world.run();
 }
 

@@ -31,6 +31,7 @@
 #include <fstream>
 #include <limits>
 #include <map>
+#include <memory>
 #include <set>
 #include <sstream>
 #include <string>
@@ -73,16 +74,18 @@ std::vector<std::vector<Eigen::Vector3d>> read_positions(const std::string& path
 //! A started `fmpc launch`; the destructor kills its whole process group if it is still running.
 class Launch {
  public:
-  Launch(const std::string& name, const sim::Scenario& sc, const std::vector<std::string>& extra)
+  //! partition: false runs in the default partition (isolated by its domain alone), as a user's does.
+  Launch(const std::string& name, const sim::Scenario& sc, const std::vector<std::string>& extra, bool partition = true)
       : options_(test::unique_options(name)) {
+    if (!partition) options_.partition.clear();
     dir_ = (fs::temp_directory_path() / ("fmpc-launch-" + name + "-" + std::to_string(getpid()))).string();
     fs::remove_all(dir_);
     fs::create_directories(dir_);
     scenario_ = dir_ + "/input.yaml";
     std::ofstream(scenario_) << sim::write_scenario(sc);
     std::vector<std::string> argv = {FMPC_EXECUTABLE, "launch", scenario_, "--out", dir_ + "/out",
-                                     "--domain", std::to_string(options_.domain), "--partition", options_.partition,
-                                     "--timeout", "100"};
+                                     "--domain", std::to_string(options_.domain), "--timeout", "100"};
+    if (!options_.partition.empty()) argv.insert(argv.end(), {"--partition", options_.partition});
     argv.insert(argv.end(), extra.begin(), extra.end());
     std::printf("%s: domain %d partition %s\n", name.c_str(), options_.domain, options_.partition.c_str());
     process_ = ChildProcess::spawn(argv, /*new_group=*/true, dir_ + "/launch.log", dir_ + "/launch.log");
@@ -93,8 +96,9 @@ class Launch {
   const DdsOptions& dds() const { return options_; }
   ChildProcess& process() { return process_; }
 
-  //! Waits for the launch to finish (at most timeout_s) and reads its outputs.
-  LaunchRun finish(double timeout_s) {
+  //! Waits for the launch to finish (at most timeout_s) and reads its outputs; the exit code must
+  //! be `expected_exit` (0: the run succeeded; 1: it failed, the reasons in messages.json).
+  LaunchRun finish(double timeout_s, int expected_exit = 0) {
     LaunchRun r;
     r.dir = dir_ + "/out";
     if (!process_.wait(timeout_s)) {
@@ -106,11 +110,11 @@ class Launch {
     r.summary = read_json(r.dir + "/summary.json");
     r.messages = read_json(r.dir + "/messages.json");
     r.x = read_positions(r.dir + "/positions_exact.csv", n_);
-    if (r.exit_code != 0) {
+    if (r.exit_code != expected_exit) {
       std::ifstream f(dir_ + "/launch.log");
       std::stringstream s;
       s << f.rdbuf();
-      ADD_FAILURE() << "fmpc launch exited with " << r.exit_code << ":\n" << s.str();
+      ADD_FAILURE() << "fmpc launch exited with " << r.exit_code << " (expected " << expected_exit << "):\n" << s.str();
     }
     return r;
   }
@@ -121,6 +125,20 @@ class Launch {
   ChildProcess process_;
   int n_ = 0;
 };
+
+//! The pid of the child of `parent` whose command line has `role` as its first argument (the
+//! launcher's "world" or "agent"), or -1.
+pid_t child_running(pid_t parent, const std::string& role) {
+  std::ifstream f("/proc/" + std::to_string(parent) + "/task/" + std::to_string(parent) + "/children");
+  for (pid_t c; f >> c;) {
+    std::ifstream cmd("/proc/" + std::to_string(c) + "/cmdline");
+    std::string exe, first;
+    std::getline(cmd, exe, '\0');
+    std::getline(cmd, first, '\0');
+    if (first == role) return c;
+  }
+  return -1;
+}
 
 //! The launch's exact positions equal the in-process Simulator's step for step, to 1e-9 m (one
 //! failure names the first step and agent that differ); returns the largest difference.
@@ -142,6 +160,14 @@ double expect_equal_to_simulator(const LaunchRun& r, const sim::Trajectory& t, i
       worst = std::max(worst, d);
     }
   return worst;
+}
+
+//! The run failed (exit 1) and messages.json names `reason` among its problems, and nothing else.
+void expect_failed_for(const LaunchRun& r, const std::string& reason) {
+  ASSERT_TRUE(r.messages.is_object());
+  EXPECT_FALSE(r.messages["success"].get<bool>());
+  ASSERT_EQ(r.messages["problems"].size(), 1u) << r.messages["problems"].dump();
+  EXPECT_NE(r.messages["problems"][0].get<std::string>().find(reason), std::string::npos) << r.messages["problems"].dump();
 }
 
 double planar_distance(const Eigen::Vector3d& a, const Eigen::Vector3d& b, bool planar) {
@@ -212,7 +238,8 @@ TEST(Launch, LockstepWithoutNoiseEqualsTheSimulatorStepForStep) {
   sc.noise.position_stddev = 0.0;
   sc.duration = 4.0;  // 41 steps
   Launch l("lockstep", sc, {"--mode", "lockstep"});
-  const LaunchRun r = l.finish(90);
+  const LaunchRun r = l.finish(90, 1);  // 4 s is too short to reach the formation: a failed run
+  expect_failed_for(r, "formation not reached");
   sim::Simulator s(sc);
   const sim::Trajectory& t = s.run();
   const double worst = expect_equal_to_simulator(r, t, sc.size());
@@ -241,7 +268,8 @@ TEST(Launch, HoveringAnchorSharesItsZeroPlanFromTheFirstStepAsInProcess) {
   EXPECT_EQ((planless[{0, 2}]), 0) << "in-process the anchor always shares a (zero) plan";
   EXPECT_EQ((planless[{0, 1}]), 1) << "in-process a controlled neighbour has no plan at step 0 only";
   Launch l("anchor", sc, {"--mode", "lockstep"});
-  const LaunchRun r = l.finish(90);
+  const LaunchRun r = l.finish(90, 1);  // 2 s: formation not reached
+  expect_failed_for(r, "formation not reached");
   ASSERT_TRUE(r.messages.is_object());
   int checked = 0;
   for (const auto& a : r.messages["agents"])
@@ -359,86 +387,176 @@ TEST(Launch, KilledAgentIsAvoidedAtItsLastPositionAndRejoinsWhenRestarted) {
   EXPECT_LE(final_formation_error(r, sc), sc.success.formation_tolerance) << "formation not completed after the restart";
 }
 
-TEST(Launch, MalformedMessagesAreDroppedCountedAndChangeNothing) {
+// A hostile neighbour in plain mode (no DDS Security): malformed and physically impossible
+// states, poses and commands on agent 1's topics, each case from a writer of its own, each sent
+// twice. Oracles: every receiver counts each case's first sample by its reason and the second as
+// `quarantined` (its writer is ignored for --quarantine, 2 s), a stale one twice as stale; and
+// nothing changed: the positions equal the in-process simulator's step for step.
+TEST(Launch, HostileMessagesAreRejectedCountedByReasonAndChangeNothing) {
   sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/gazebo_column.yaml"));
   sc.noise.position_stddev = 0.0;
   // Lockstep runs as fast as the processes answer (40 simulated seconds took 0.4 s of wall clock on
   // an idle machine, 4 s on a loaded one): make the run far longer than the injection needs.
   sc.duration = 400.0;
-  Launch l("malformed", sc, {"--mode", "lockstep"});
-  // The test publisher: agent 1's state topic, in the run's domain and partition.
+  // A lease far longer than the pause below (the world is stopped while the samples go in).
+  Launch l("hostile", sc, {"--mode", "lockstep", "--lease", "30"});
   Participant p(l.dds());
-  Writer<AgentStateMsg> injector(p, state_topic(1), kStateQos);
   Reader<AgentStateMsg> real(p, state_topic(1), kStateQos);
-  ASSERT_TRUE(injector.wait_matched(4, 60.0)) << "agents 0, 2, 3 (and our own reader) not discovered";
-  // Wait (on DDS data) until agent 1 has spoken at t >= 0.6 s, so that stamp 0.5 is stale.
+  Reader<PoseMsg> real_pose(p, pose_topic(1), kPoseReaderQos);
+  ASSERT_TRUE(real.wait_matched(1, 60.0)) << "agent 1 not discovered";
+  // The command writers are matched by the world before it is paused.
+  Writer<VelocityCommandMsg> cmd_fast(p, cmd_topic(1), kCmdQos), cmd_future(p, cmd_topic(1), kCmdQos);
+  ASSERT_TRUE(cmd_fast.wait_matched(1, 60.0) && cmd_future.wait_matched(1, 60.0)) << "the world not discovered";
+  // Wait (on DDS data) until agent 1 has spoken at t >= 0.6 s, so that stamp 0.5 is stale; then
+  // pause the world (SIGSTOP): the run holds at its last pose, and "the current stamp" and "where
+  // agent 1 is" stay what this test reads (to within the step the pause may have caught in flight).
   WaitSet ws(p);
   ws.attach(real.condition());
-  double last = -1.0;
-  const dds_time_t deadline = dds_time() + DDS_SECS(60);
-  while (last < 0.6 && dds_time() < deadline) {
+  ws.attach(real_pose.condition());
+  AgentMessage last;
+  last.stamp = -1.0;
+  PoseMsg pose{};
+  pose.stamp = -1.0;
+  auto take = [&] {
+    real.take([&](const AgentStateMsg& d, const dds_sample_info_t&) {
+      if (d.stamp > last.stamp) from_dds(d, last);
+    });
+    real_pose.take([&](const PoseMsg& q, const dds_sample_info_t&) {
+      if (q.stamp > pose.stamp) pose = q;
+    });
+  };
+  dds_time_t deadline = dds_time() + DDS_SECS(60);
+  while (last.stamp < 0.6 && dds_time() < deadline) {
     ws.wait_until(deadline);
-    real.take([&](const AgentStateMsg& s, const dds_sample_info_t&) { last = std::max(last, s.stamp); });
+    take();
   }
-  ASSERT_GE(last, 0.6);
-  AgentMessage m;
+  ASSERT_GE(last.stamp, 0.6);
+  const pid_t world_pid = child_running(l.process().pid(), "world");
+  ASSERT_GT(world_pid, 0) << "the world process not found";
+  ASSERT_EQ(::kill(world_pid, SIGSTOP), 0);
+  struct Resume {  // the world goes on whatever happens below
+    pid_t pid;
+    ~Resume() { ::kill(pid, SIGCONT); }
+  } resume{world_pid};
+  take();
+  deadline = dds_time() + DDS_SECS(30);
+  while (last.stamp < pose.stamp - 1e-9 && dds_time() < deadline) {  // agent 1 answers the last pose
+    ws.wait_until(deadline);
+    take();
+  }
+  ASSERT_GE(last.stamp, pose.stamp - 1e-9);
+
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  const double T = sc.dt;
+  AgentMessage m;  // plausible apart from what each case changes: agent 1 at its last stamp + T
   m.id = 1;
-  m.stamp = 0.5;
-  m.plan_stamp = 0.5;
+  m.stamp = m.plan_stamp = last.stamp + T;
+  m.position = last.position;
   m.plan_length = 10;
   for (auto& u : m.plan) u.setZero();
-  AgentStateMsg d{};
-  const double nan = std::numeric_limits<double>::quiet_NaN();
-  std::map<std::string, int> injected;
-  auto send = [&](AgentMessage x, const std::string& why) {
-    to_dds(x, d);
-    ASSERT_TRUE(injector.write(d));
-    ++injected[why];
+  struct Case {
+    std::string reason;
+    AgentMessage msg;
   };
-  for (int r = 0; r < 3; ++r) {  // three batches of seven, each acknowledged before the next
-    AgentMessage wrong = m;
-    wrong.id = 2;  // agent 2's id on agent 1's topic
-    wrong.stamp = wrong.plan_stamp = 1e-3;
-    send(wrong, "wrong_topic");
-    AgentMessage unknown = m;
-    unknown.id = 9;
-    send(unknown, "unknown_sender");
-    AgentMessage bad = m;
-    bad.position.y() = nan;
-    send(bad, "non_finite");
-    AgentMessage bad_plan = m;
-    bad_plan.plan[3].z() = nan;
-    send(bad_plan, "non_finite");
-    send(m, "stale");  // stamp 0.5 < last accepted
-    AgentMessage future = m;
-    future.stamp = future.plan_stamp = 1e3;
-    send(future, "future_stamp");
-    AgentMessage length = m;
-    length.plan_length = 99;
-    send(length, "bad_plan_length");
-    ASSERT_EQ(dds_wait_for_acks(injector.get(), DDS_SECS(30)), DDS_RETCODE_OK);
+  std::vector<Case> cases;
+  auto add = [&](const std::string& reason, auto&& edit) {
+    AgentMessage x = m;
+    edit(x);
+    cases.push_back({reason, x});
+  };
+  add("wrong_topic", [](AgentMessage& x) { x.id = 2; });  // agent 2's id on agent 1's topic
+  add("unknown_sender", [](AgentMessage& x) { x.id = 9; });
+  add("non_finite", [&](AgentMessage& x) { x.position.y() = nan; });
+  add("non_finite", [&](AgentMessage& x) { x.plan[3].z() = nan; });
+  add("future_stamp", [](AgentMessage& x) { x.stamp = x.plan_stamp = 1e3; });
+  add("bad_plan_length", [](AgentMessage& x) { x.plan_length = 99; });
+  // The issue's "finite but absurd" cases at a current stamp: position, then a plan entry 1e300.
+  add("out_of_bounds", [](AgentMessage& x) { x.position.x() = 1e300; });
+  add("too_fast", [](AgentMessage& x) { x.plan[2].x() = 1e300; });
+  // At agent 1's last stamp, 2 m from where it was: farther than flyable in no time.
+  add("jump", [&](AgentMessage& x) {
+    x.stamp = x.plan_stamp = last.stamp;
+    x.position = last.position + Eigen::Vector3d(2.0, 0.0, 0.0);
+  });
+  add("stale", [](AgentMessage& x) { x.stamp = x.plan_stamp = 0.5; });
+  std::map<std::string, int> expected;
+  int quarantining = 0;
+  std::vector<std::unique_ptr<Writer<AgentStateMsg>>> writers;
+  AgentStateMsg d{};
+  for (const auto& c : cases) {
+    writers.push_back(std::make_unique<Writer<AgentStateMsg>>(p, state_topic(1), kStateQos));
+    Writer<AgentStateMsg>& w = *writers.back();
+    ASSERT_TRUE(w.wait_matched(4, 60.0)) << "agents 0, 2, 3 (and our own reader) not discovered";
+    to_dds(c.msg, d);
+    ASSERT_TRUE(w.write(d));
+    ASSERT_TRUE(w.write(d));  // the same writer again: ignored (quarantined), or stale again
+    ASSERT_EQ(dds_wait_for_acks(w.get(), DDS_SECS(30)), DDS_RETCODE_OK);
+    if (c.reason == "stale") {
+      expected["stale"] += 2;
+    } else {
+      expected[c.reason] += 1;
+      ++quarantining;
+    }
   }
-  ASSERT_EQ(injector.matched(), 4) << "the run ended before every injected message was acknowledged";
-  const LaunchRun r = l.finish(90);
+  // Poses of quadcopter 1 (every agent reads them): the issue's first case, one stamped 1000 s
+  // ahead; and one at the current stamp 2 m from the measured position.
+  Writer<PoseMsg> forged_future(p, pose_topic(1), kPoseQos), forged_jump(p, pose_topic(1), kPoseQos);
+  ASSERT_TRUE(forged_future.wait_matched(5, 60.0) && forged_jump.wait_matched(5, 60.0)) << "agents 0-3 not discovered";
+  PoseMsg fp = pose;
+  fp.step = 10000;
+  fp.stamp = 1000.0;
+  ASSERT_TRUE(forged_future.write(fp) && forged_future.write(fp));
+  PoseMsg jp = pose;
+  jp.position.x += 2.0;
+  ASSERT_TRUE(forged_jump.write(jp) && forged_jump.write(jp));
+  ASSERT_EQ(dds_wait_for_acks(forged_future.get(), DDS_SECS(30)), DDS_RETCODE_OK);
+  ASSERT_EQ(dds_wait_for_acks(forged_jump.get(), DDS_SECS(30)), DDS_RETCODE_OK);
+  // Commands to vehicle 1 (the world reads them): 100 m/s now, and one for a step 1000 s ahead.
+  VelocityCommandMsg c{};
+  c.id = 1;
+  c.step = pose.step;
+  c.stamp = pose.stamp;
+  c.velocity = {100.0, 0.0, 0.0};
+  ASSERT_TRUE(cmd_fast.write(c) && cmd_fast.write(c));
+  c.velocity = {0.5, 0.0, 0.0};
+  c.step = 10000;
+  c.stamp = 1000.0;
+  ASSERT_TRUE(cmd_future.write(c) && cmd_future.write(c));
+  ::kill(world_pid, SIGCONT);  // the world takes (and acknowledges) the commands once it runs again
+  ASSERT_EQ(dds_wait_for_acks(cmd_fast.get(), DDS_SECS(30)), DDS_RETCODE_OK);
+  ASSERT_EQ(dds_wait_for_acks(cmd_future.get(), DDS_SECS(30)), DDS_RETCODE_OK);
+  ASSERT_EQ(writers.back()->matched(), 4) << "the run ended before every injected message was acknowledged";
+
+  const LaunchRun r = l.finish(120);
   ASSERT_TRUE(r.messages.is_object());
   int checked = 0;
   for (const auto& a : r.messages["agents"]) {
-    const auto& reasons = a["invalid_by_reason"];
-    if (a["agent"] == 1) {  // it does not read its own topic
+    const auto& poses = a["poses"];
+    EXPECT_EQ(poses["invalid_by_reason"]["future_stamp"], 1) << a.dump();
+    EXPECT_EQ(poses["invalid_by_reason"]["jump"], 1) << a.dump();
+    EXPECT_EQ(poses["invalid_by_reason"]["quarantined"], 2) << a.dump();
+    EXPECT_EQ(poses["dropped_invalid"], 4) << a.dump();
+    if (a["agent"] == 1) {  // it does not read its own state topic
       EXPECT_EQ(a["dropped_invalid"], 0);
       continue;
     }
     ++checked;
-    for (const auto& [why, count] : injected) {
+    const auto& reasons = a["invalid_by_reason"];
+    for (const auto& [why, count] : expected) {
       if (why == "stale") {
         EXPECT_EQ(a["stale"], count) << a.dump();
       } else {
         EXPECT_EQ(reasons[why], count) << why << " " << a.dump();
       }
     }
-    EXPECT_EQ(a["dropped_invalid"], 3 * 6);
+    EXPECT_EQ(reasons["quarantined"], quarantining) << a.dump();
+    EXPECT_EQ(a["dropped_invalid"], 2 * quarantining);
   }
   EXPECT_EQ(checked, 3);
+  const auto& world = r.messages["world"];
+  EXPECT_EQ(world["invalid_commands_by_reason"]["too_fast"], 1) << world.dump();
+  EXPECT_EQ(world["invalid_commands_by_reason"]["future_stamp"], 1) << world.dump();
+  EXPECT_EQ(world["invalid_commands_by_reason"]["quarantined"], 2) << world.dump();
   // Nothing changed: the positions equal the simulator's.
   sim::Simulator s(sc);
   const sim::Trajectory& t = s.run();

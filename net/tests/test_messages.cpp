@@ -202,6 +202,103 @@ TEST(NeighbourInbox, AnyArrivalOrderIsHandedOverInStampOrderAndOverflowDropsTheO
   EXPECT_EQ(full.waiting_stamp(NeighbourInbox::kCapacity - 1), 1000.0);
 }
 
+// Bounds of a small world: a 10 m box, |u| <= 2 m/s per axis, vehicles at most 3 m/s, 0.05 m of
+// noise allowance, states older than 1 s stale, plan stamps within 0.5 s of the stamp.
+MessageBounds test_bounds() {
+  MessageBounds b;
+  b.lo = Eigen::Vector3d::Constant(-5.0);
+  b.hi = Eigen::Vector3d::Constant(5.0);
+  b.v_min = Eigen::Vector3d::Constant(-2.0);
+  b.v_max = Eigen::Vector3d::Constant(2.0);
+  b.max_speed = 3.0;
+  b.jump_margin = 0.05;
+  b.max_age = 1.0;
+  b.plan_skew = 0.5;
+  return b;
+}
+
+AgentMessage state(int id, double stamp, const Eigen::Vector3d& x) {
+  AgentMessage m;
+  m.id = id;
+  m.stamp = m.plan_stamp = stamp;
+  m.position = x;
+  m.plan_length = 3;
+  return m;
+}
+
+TEST(Bounds, PhysicallyImpossibleStatesAreNamedAndTheirWriterIgnoredForAWhile) {
+  const std::vector<int> nb{0};
+  MessageValidator v(1, 2, nb, 0.05, test_bounds(), 2.0);
+  const std::uint64_t genuine = 11, forger = 22;
+  const std::int64_t s = 1000000000;  // 1 s [ns]
+  EXPECT_EQ(v.check(state(0, 1.0, {0, 0, 1}), 0, 1.0, -1e9, genuine, 0), Verdict::kAccepted);
+  // The case: a finite but absurd state at the next stamp, written before the genuine one.
+  EXPECT_EQ(v.check(state(0, 1.1, {1e300, 0, 1}), 0, 1.1, 1.0, forger, s / 10), Verdict::kOutOfBounds);
+  // ... its writer is now ignored, whatever it sends, and the genuine sample of that stamp is not
+  // stale behind it (the validator's state did not move).
+  EXPECT_EQ(v.check(state(0, 1.2, {0, 0, 1}), 0, 1.2, 1.0, forger, s / 5), Verdict::kQuarantined);
+  EXPECT_EQ(v.check(state(0, 1.1, {0.1, 0, 1}), 0, 1.1, 1.0, genuine, s / 5), Verdict::kAccepted);
+  auto fast = state(0, 1.2, {0.2, 0, 1});
+  fast.plan[1] = {0, 2.5, 0};  // 2.5 m/s > 2 m/s
+  EXPECT_EQ(v.check(fast, 0, 1.2, 1.1, genuine + 1, s), Verdict::kTooFast);
+  fast.plan[1] = {0, 2.0, 0};  // at the limit
+  EXPECT_EQ(v.check(fast, 0, 1.2, 1.1, genuine, s), Verdict::kAccepted);
+  // 0.4 m in 0.1 s = 4 m/s > 3 m/s + 0.05 m: a jump; 0.3 m is flyable (0.3 + 0.05 = 0.35).
+  EXPECT_EQ(v.check(state(0, 1.3, {0.6, 0, 1}), 0, 1.3, 1.2, genuine + 2, s), Verdict::kJump);
+  EXPECT_EQ(v.check(state(0, 1.3, {0.5, 0, 1}), 0, 1.3, 1.2, genuine, s), Verdict::kAccepted);
+  auto skewed = state(0, 1.4, {0.5, 0, 1});
+  skewed.plan_stamp = 0.8;  // 0.6 s before its stamp > 0.5 s
+  EXPECT_EQ(v.check(skewed, 0, 1.4, 1.3, genuine + 3, s), Verdict::kStampWindow);
+  // Old (older than now - 1 s) is stale, and stale does not quarantine.
+  EXPECT_EQ(v.check(state(0, 1.35, {0.5, 0, 1}), 0, 2.5, 1.3, genuine + 4, s), Verdict::kStale);
+  EXPECT_EQ(v.check(state(0, 1.4, {0.5, 0, 1}), 0, 1.4, 1.3, genuine + 4, s), Verdict::kAccepted);
+  // The forger's quarantine ends 2 s after its sample: then it is judged again.
+  EXPECT_EQ(v.check(state(0, 1.5, {0.5, 0, 1}), 0, 1.5, 1.4, forger, s / 10 + 2 * s - 1), Verdict::kQuarantined);
+  EXPECT_EQ(v.check(state(0, 1.5, {0.5, 0, 1}), 0, 1.5, 1.4, forger, s / 10 + 2 * s), Verdict::kAccepted);
+  const auto& c = v.counters();
+  EXPECT_EQ(c.accepted(), 6);
+  EXPECT_EQ(c.by_verdict[static_cast<int>(Verdict::kQuarantined)], 2);
+  EXPECT_EQ(c.invalid(), 1 + 2 + 1 + 1 + 1);
+  EXPECT_EQ(v.quarantine().added(), 4);  // forger, genuine + 1, + 2, + 3
+}
+
+TEST(Bounds, QuarantineKeepsTheLatestEndingWritersWhenFull) {
+  Quarantine q;
+  for (int w = 1; w <= Quarantine::kCapacity + 1; ++w) q.add(static_cast<std::uint64_t>(w), 100 + w);
+  EXPECT_FALSE(q.holds(1, 0)) << "the entry ending first was replaced";
+  for (int w = 2; w <= Quarantine::kCapacity + 1; ++w) EXPECT_TRUE(q.holds(static_cast<std::uint64_t>(w), 0)) << w;
+  EXPECT_FALSE(q.holds(5, 105));  // ended
+  q.add(0, 1000);                 // the unknown writer is never quarantined
+  EXPECT_FALSE(q.holds(0, 0));
+}
+
+TEST(Bounds, PosesOutsideTheReceiversWindowOrFartherThanFlyableAreRejected) {
+  PoseValidator v(2, 0.1, 0.05, test_bounds(), 2.0);
+  const std::uint64_t world = 7, forger = 8;
+  auto pose = [](int id, long step, const Eigen::Vector3d& x) {
+    return PoseSample{id, step, 0.1 * static_cast<double>(step), x};
+  };
+  EXPECT_EQ(v.check(pose(1, 10, {0, 0, 1}), 1, -1e9, 1.0, world, 0), Verdict::kAccepted);
+  // The first case: one pose stamped 1000 s ahead of the receiver's clock.
+  EXPECT_EQ(v.check(pose(1, 10000, {0, 0, 1}), 1, -1e9, 1.1, forger, 0), Verdict::kFuture);
+  EXPECT_EQ(v.check(pose(1, 11, {0, 0, 1}), 1, -1e9, 1.1, forger, 0), Verdict::kQuarantined);
+  EXPECT_EQ(v.check(pose(1, 11, {0.3, 0, 1}), 1, -1e9, 1.1, world, 0), Verdict::kAccepted);  // genuine, same stamp
+  EXPECT_EQ(v.check(pose(1, 12, {0.8, 0, 1}), 1, -1e9, 1.2, world + 1, 0), Verdict::kJump);
+  EXPECT_EQ(v.check(pose(1, 12, {0, 0, 9}), 1, -1e9, 1.2, world + 2, 0), Verdict::kOutOfBounds);
+  EXPECT_EQ(v.check(pose(0, 12, {0, 0, 1}), 1, -1e9, 1.2, world + 3, 0), Verdict::kWrongTopic);
+  PoseSample odd = pose(1, 12, {0.3, 0, 1});
+  odd.stamp = 1.25;  // not step 12's time
+  EXPECT_EQ(v.check(odd, 1, -1e9, 1.3, world + 4, 0), Verdict::kStampWindow);
+  EXPECT_EQ(v.check(pose(1, 11, {0.3, 0, 1}), 1, -1e9, 1.2, world, 0), Verdict::kStale);
+  EXPECT_EQ(v.check(pose(1, 12, {0.5, 0, 1}), 1, 1.5, 2.0, world, 0), Verdict::kStale) << "older than the window";
+  EXPECT_EQ(v.check(pose(1, 12, {0.5, 0, 1}), 1, -1e9, 1.2, world, 0), Verdict::kAccepted);
+  v.reject(Verdict::kStampWindow, forger + 1, 0);
+  EXPECT_EQ(v.check(pose(1, 13, {0.5, 0, 1}), 1, -1e9, 1.3, forger + 1, 1), Verdict::kQuarantined);
+  EXPECT_EQ(v.counters().accepted(), 3);
+  EXPECT_EQ(v.counters().stale(), 2);
+  EXPECT_EQ(v.counters().invalid(), 1 + 1 + 1 + 1 + 1 + 1 + 1 + 1);
+}
+
 TEST(Validator, RejectsBadSetup) {
   std::vector<int> self{1};
   EXPECT_THROW(MessageValidator(1, 4, self, 0.1), std::invalid_argument);

@@ -1,7 +1,9 @@
 // Child processes for `fmpc launch` and the multi-process tests: no orphans, even on failure.
 // Each child asks the kernel to SIGKILL it when its parent dies (PR_SET_PDEATHSIG); a child may
 // lead its own process group so that killing the group takes its descendants too; the destructor
-// kills and reaps a child still running. Waits poll a pidfd with a timeout (no sleeps).
+// kills and reaps a child still running. Waits poll a pidfd with a timeout (no sleeps). A child
+// inherits only stdin, stdout and stderr: every other descriptor (Cyclone's sockets among them) is
+// made close-on-exec between fork and exec.
 #pragma once
 
 #include <sys/types.h>

@@ -18,6 +18,7 @@
 #pragma once
 
 #include <fmpc/net/config.hpp>
+#include <fmpc/net/validate.hpp>
 #include <fmpc/sim/scenario.hpp>
 
 #include <functional>
@@ -53,6 +54,11 @@ struct RuntimeOptions {
   double lost_after = 1.0;        //!< [s] older than this: static obstacle, connectivity dropped
   double lost_inflation = 0.25;   //!< [m] radius of that obstacle (the neighbour's centre inside it)
   double future_tolerance = 0.05; //!< [s] clock skew allowed on received stamps
+  //! [m] received positions must lie within the scenario's envelope (bounds.hpp: the box around
+  //! the starts and the formation's possible places) grown by this margin.
+  double envelope_margin = 5.0;
+  //! [s wall] a writer that sent an implausible sample is ignored for this long (bounds.hpp).
+  double quarantine = 2.0;
   double cmd_timeout = 0.5;       //!< [s] world: a vehicle whose command is older hovers
   double step_timeout = 10.0;     //!< [s wall] lockstep: longest wait for one step's answers
   double start_timeout = 60.0;    //!< [s wall] longest wait for every process to be discovered
@@ -64,6 +70,16 @@ struct RuntimeOptions {
 
   void validate() const;          //!< throws std::invalid_argument naming the option and value
 };
+
+//! What is physically possible in `scenario` (docs/dds.md, "Hostile messages"): positions in the
+//! envelope = the box around every start x_i(0) and every place the formation can settle,
+//! x_j(0) - d_j + d_i (the consensus reference stays in the hull of the z_j(0) = x_j(0) - d_j),
+//! grown by options.envelope_margin (with a workspace box, controller.workspace, that box grown
+//! by 1 m instead); velocities within the controller's limits (1e-6 relative
+//! tolerance); a vehicle's speed at most 1.5 times the corner of the velocity box (rigid bodies
+//! overshoot their command), plus 0.05 m and 12 sqrt(3) noise standard deviations per jump;
+//! states older than lost_after + delay + 2 T stale; a plan stamp within a horizon of its stamp.
+MessageBounds bounds_of(const sim::Scenario& scenario, const RuntimeOptions& options);
 
 //! Options shared by agent, world and launch, parsed from "--name value" pairs (see cmd_net.cpp).
 //! `fmpc agent SCENARIO --id I`: runs until the world goes away or SIGTERM/SIGINT. Returns 0.

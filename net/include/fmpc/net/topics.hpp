@@ -43,5 +43,10 @@ inline constexpr TopicQos kStateQos{true, 32, true};
 inline constexpr TopicQos kPoseQos{true, 1, true};
 //! Keep the last 4.
 inline constexpr TopicQos kCmdQos{true, 4, true};
+//! Readers of poses and commands keep more than their writers: a sample from another writer on
+//! the same (key-less) topic, a forged one, must not push the genuine one out of the reader's
+//! history before it is taken; the validators then judge each (validate.hpp).
+inline constexpr TopicQos kPoseReaderQos{true, 8, true};
+inline constexpr TopicQos kCmdReaderQos{true, 16, true};
 
 }  // namespace fmpc::net
