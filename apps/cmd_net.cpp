@@ -292,7 +292,7 @@ int cmd_keys(const Args& args) {
 }
 
 int cmd_bench_dds(const Args& args) {
-  const ArgParser p(args, {"--agents", "--seconds", "--out", "--domain", "--rate", "--baseline", "--secure"}, {});
+  const ArgParser p(args, {"--agents", "--seconds", "--out", "--domain", "--rate", "--baseline"}, {"--secure"});
   const int n = static_cast<int>(p.integer("--agents", 16));
   const double seconds = p.number("--seconds", 60.0);
   const double rate = p.number("--rate", 10.0);
@@ -334,7 +334,11 @@ int cmd_bench_dds(const Args& args) {
   lo.runtime.mode = net::TimingMode::kRealtime;
   lo.runtime.dds.domain = static_cast<int>(p.integer("--domain", 0));
   lo.runtime.dds = net::with_environment(lo.runtime.dds);
-  lo.runtime.dds.keystore = p.value("--secure").value_or("");
+  if (p.flag("--secure")) {  // a keystore of the bench's own: OUT/keys (the CA kept, the enclaves renewed)
+    lo.runtime.dds.keystore = out + "/keys";
+    if (!std::filesystem::exists(lo.runtime.dds.keystore + "/public/ca.cert.pem")) net::keys_init(lo.runtime.dds.keystore);
+    net::keys_add(lo.runtime.dds.keystore, net::swarm_grants(n, {}));
+  }
   lo.out = out;
   lo.timeout = seconds * 2 + 120;
   std::unique_ptr<SleepBaseline> baseline;
@@ -358,8 +362,9 @@ int cmd_bench_dds(const Args& args) {
     ++procs;
   }
   const auto& t = m["totals"];
-  std::printf("bench dds: %d agent processes, %.0f Hz realtime, %.0f s, loopback; load average %s before, %s after\n", n,
-              rate, seconds, load_before.c_str(), load_after.c_str());
+  std::printf("bench dds: %d agent processes, %.0f Hz realtime, %.0f s, loopback, %s; load average %s before, %s after\n", n,
+              rate, seconds, p.flag("--secure") ? "DDS Security (encrypted, signed)" : "plain DDS", load_before.c_str(),
+              load_after.c_str());
   std::printf("  missed deadlines   %lld (of %lld agent steps)\n", t["missed_deadlines"].get<long long>(),
               static_cast<long long>(n * std::llround(seconds * rate)));
   std::printf("  message latency    p50 %.0f us, p99 %.0f us, max %.0f us (%lld messages)\n",

@@ -232,6 +232,10 @@ class Agent {
   //! agent's clock), then kept as j's latest pose if accepted.
   void take_pose(int j, const PoseMsg& p, const dds_sample_info_t& info) {
     const dds_time_t wall = dds_time();
+    if (pose_validator_->quarantine().holds(info.publication_handle, wall)) {
+      pose_validator_->reject(Verdict::kQuarantined, info.publication_handle, wall);
+      return;
+    }
     const PoseSample sample{p.id, p.step, p.stamp, from_dds(p.position)};
     const double inf = std::numeric_limits<double>::infinity();
     double earliest = -inf, latest = sc_.duration + dt_;  // before this agent's clock runs: any stamp of the run

@@ -16,8 +16,6 @@ void DdsOptions::validate() const {
                                 " must be in [10, 119]");
   if (!(lease_duration >= 0.2 && lease_duration <= 3600))
     throw std::invalid_argument("dds.lease_duration: " + std::to_string(lease_duration) + " must be in [0.2, 3600] s");
-  if (!keystore.empty() && enclave.empty())
-    throw std::invalid_argument("dds.enclave: empty with keystore " + keystore);
   auto xml_safe = [](const std::string& v, const char* field) {
     if (v.empty() || v.find_first_of("<>&\"' ,") != std::string::npos)
       throw std::invalid_argument(std::string(field) + ": '" + v + "' must be non-empty, without <>&\"' , or spaces");

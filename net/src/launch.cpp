@@ -52,13 +52,23 @@ std::vector<std::string> runtime_args(const RuntimeOptions& o) {
   if (o.dds.interface != "lo") a.insert(a.end(), {"--interface", o.dds.interface});
   if (!o.dds.peers.empty()) {
     std::string peers;
-    for (const auto& q : o.dds.peers) peers += (peers.empty() ? "" : ",") + q;
+    for (const auto& q : o.dds.peers) {
+      if (!peers.empty()) peers += ',';
+      peers += q;
+    }
     a.insert(a.end(), {"--peers", peers});
   }
   if (o.duration > 0) a.insert(a.end(), {"--duration", num(o.duration)});
   if (o.seed != 0) a.insert(a.end(), {"--seed", std::to_string(o.seed)});
   if (!o.dds.config.empty()) a.insert(a.end(), {"--dds-config", o.dds.config});
   return a;
+}
+
+//! A number for a message (4 significant digits).
+std::string brief(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.4g", v);
+  return b;
 }
 
 //! agent<i> for the first run of agent i, agent<i>.<r> for its r-th restart.
@@ -240,13 +250,13 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
   } else {
     if (summary.value("collisions", 0) > 0)
       problems.push_back("collision: " + std::to_string(summary.value("collisions", 0)) +
-                         " quadcopter-steps closer than D = " + num(sc.controller.collision.safety_distance) + " m");
+                         " quadcopter-steps closer than D = " + brief(sc.controller.collision.safety_distance) + " m");
     if (summary.value("connectivity_violations", 0) > 0)
       problems.push_back("connectivity: " + std::to_string(summary.value("connectivity_violations", 0)) +
-                         " edge-steps farther than E = " + num(sc.controller.connectivity.max_distance) + " m");
+                         " edge-steps farther than E = " + brief(sc.controller.connectivity.max_distance) + " m");
     if (!summary.contains("converged_step") || summary["converged_step"].is_null())
-      problems.push_back("formation not reached: final formation error " + num(summary.value("final_formation_error", -1.0)) +
-                         " m > " + num(sc.success.formation_tolerance) + " m at t = " + num(summary.value("final_time", -1.0)) + " s");
+      problems.push_back("formation not reached: final formation error " + brief(summary.value("final_formation_error", -1.0)) +
+                         " m > " + brief(sc.success.formation_tolerance) + " m at t = " + brief(summary.value("final_time", -1.0)) + " s");
   }
   auto killed = [&](int j) {
     for (const auto& f : faults)
@@ -258,10 +268,10 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
       for (const auto& e : a["lost_links"])
         if (!killed(e["neighbour"].get<int>()))  // a link to a process the run killed is expected to go
           problems.push_back("lost link: agent " + std::to_string(a["agent"].get<int>()) + " lost neighbour " +
-                             std::to_string(e["neighbour"].get<int>()) + " at t = " + num(e["lost_at"].get<double>()) + " s");
+                             std::to_string(e["neighbour"].get<int>()) + " at t = " + brief(e["lost_at"].get<double>()) + " s");
   for (const auto& f : faults)
     if (f.killed && !f.restarted)
-      problems.push_back("agent " + std::to_string(f.kill.agent) + " killed at t = " + num(f.killed_at) + " s and not restarted");
+      problems.push_back("agent " + std::to_string(f.kill.agent) + " killed at t = " + brief(f.killed_at) + " s and not restarted");
   m["problems"] = problems;
   m["success"] = problems.empty();
   sim::write_file_atomic(lo.out + "/messages.json", m.dump(2) + "\n");

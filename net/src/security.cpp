@@ -45,9 +45,9 @@ void write_text(const fs::path& p, const std::string& text) {
   fs::rename(tmp, p);
 }
 
-//! Runs `openssl args...`; throws with its output if it fails. Output goes to a file in `scratch`.
+//! Runs `openssl args[1...]` (args[0] is a placeholder for the program); throws with its output
+//! if it fails. Output goes to a file in `scratch`.
 void openssl(const fs::path& scratch, std::vector<std::string> args) {
-  args.insert(args.begin(), "openssl");
   const std::string log = (scratch / "openssl.log").string();
   // execv needs a path: the Debian package installs /usr/bin/openssl.
   std::string exe = "/usr/bin/openssl";

@@ -5,6 +5,7 @@
 #include <fmpc/net/convert.hpp>
 #include <fmpc/net/dds.hpp>
 #include <fmpc/net/process.hpp>
+#include <fmpc/net/security.hpp>
 #include <fmpc/net/topics.hpp>
 
 #include <gtest/gtest.h>
@@ -81,6 +82,93 @@ TEST(DdsConfig, UserConfigurationReplacesLoopbackOnlyDeliberately) {
 }
 
 constexpr TopicQos kTestQos{true, 64, true};  // deeper than one burst of samples
+
+//! "socket:[...]" targets among a process's descriptors (listing /proc/PID/fd).
+int sockets_of(const std::string& pid) {
+  int n = 0;
+  for (const auto& e : std::filesystem::directory_iterator("/proc/" + pid + "/fd")) {
+    std::error_code ec;
+    const auto target = std::filesystem::read_symlink(e.path(), ec);
+    if (!ec && target.string().rfind("socket:", 0) == 0) ++n;
+  }
+  return n;
+}
+
+TEST(Process, ChildInheritsNoSocketOfTheParent) {
+  // This process holds Cyclone's UDP sockets (a participant): the control, it does have some.
+  DdsOptions o = test::unique_options("cloexec");
+  Participant p(o);
+  ASSERT_GT(sockets_of("self"), 0) << "expected the participant's sockets in this process";
+  // A child lists its own descriptors' targets: no socket may have crossed exec.
+  const std::string out = temp_path("fmpc-cloexec");
+  ChildProcess c = ChildProcess::spawn({"/bin/sh", "-c", "for f in /proc/$$/fd/*; do readlink $f; done"}, false, out, out);
+  ASSERT_TRUE(c.wait(30.0));
+  const std::string listing = read_all(out);
+  EXPECT_EQ(listing.find("socket:"), std::string::npos) << "descriptors of the child:\n" << listing;
+  EXPECT_NE(listing.find(out), std::string::npos) << "its stdout is still there:\n" << listing;
+  std::filesystem::remove(out);
+}
+
+//! Runs a command; returns its exit code and (in `output`) what it printed.
+int run(const std::vector<std::string>& argv, std::string* output = nullptr) {
+  const std::string out = temp_path("fmpc-run");
+  ChildProcess c = ChildProcess::spawn(argv, false, out, out);
+  c.wait(60.0);
+  if (output) *output = read_all(out);
+  std::filesystem::remove(out);
+  return c.exit_code();
+}
+
+TEST(Security, KeystoreHasTheSros2LayoutAndDocumentsSignedByItsCa) {
+  namespace fs = std::filesystem;
+  const std::string ks = temp_path("fmpc-keys-layout");
+  fs::remove_all(ks);
+  keys_init(ks, 30);
+  EXPECT_THROW(keys_init(ks), std::invalid_argument) << "a second init must not replace the CA";
+  EXPECT_THROW(keys_add(ks + "-none", swarm_grants(2, {})), std::invalid_argument) << "no keystore there";
+  EXPECT_THROW(keys_add(ks, {{"fmpc/no-slash", {}, {}}}), std::invalid_argument);
+  EXPECT_THROW(swarm_grants(3, {3}), std::invalid_argument);
+  keys_add(ks, swarm_grants(3, {2}), 30);  // quadcopter 2 hovers: no enclave; the world writes its state
+  for (const char* f : {"public/ca.cert.pem", "private/ca.key.pem", "enclaves/governance.xml", "enclaves/governance.p7s"})
+    EXPECT_TRUE(fs::is_regular_file(ks + "/" + f)) << f;
+  for (const char* f : {"public/identity_ca.cert.pem", "public/permissions_ca.cert.pem", "private/identity_ca.key.pem"})
+    EXPECT_TRUE(fs::is_symlink(ks + "/" + f)) << f;
+  EXPECT_EQ(fs::status(ks + "/private/ca.key.pem").permissions() & fs::perms::all, fs::perms::owner_read | fs::perms::owner_write);
+  for (const char* e : {"/fmpc/agent0", "/fmpc/agent1", "/fmpc/world", "/fmpc/launcher", "/fmpc/commander"}) {
+    const std::string d = enclave_directory(ks, e);
+    for (const char* f : {"key.pem", "cert.pem", "permissions.xml", "permissions.p7s", "identity_ca.cert.pem",
+                          "permissions_ca.cert.pem", "governance.p7s"})
+      EXPECT_TRUE(fs::exists(d + "/" + f)) << e << " " << f;
+    std::string subject;
+    EXPECT_EQ(run({"/usr/bin/openssl", "x509", "-in", d + "/cert.pem", "-noout", "-subject", "-nameopt", "RFC2253"}, &subject), 0);
+    EXPECT_NE(subject.find(std::string("CN=") + e), std::string::npos) << subject;
+    EXPECT_EQ(run({"/usr/bin/openssl", "verify", "-CAfile", ks + "/public/identity_ca.cert.pem", d + "/cert.pem"}), 0) << e;
+    // The permissions verify against the permissions CA, and say what they are for.
+    std::string doc;
+    EXPECT_EQ(run({"/usr/bin/openssl", "smime", "-verify", "-in", d + "/permissions.p7s", "-CAfile",
+                   ks + "/public/permissions_ca.cert.pem"}, &doc), 0) << e << ": " << doc;
+    EXPECT_NE(doc.find(std::string("<subject_name>CN=") + e + "</subject_name>"), std::string::npos) << doc;
+  }
+  EXPECT_FALSE(fs::exists(enclave_directory(ks, "/fmpc/agent2"))) << "a hovering anchor runs no process";
+  const std::string agent1 = read_all(enclave_directory(ks, "/fmpc/agent1") + "/permissions.xml");
+  const std::string world = read_all(enclave_directory(ks, "/fmpc/world") + "/permissions.xml");
+  const auto publish = [](const std::string& doc) { return doc.substr(doc.find("<publish>"), doc.find("</publish>") - doc.find("<publish>")); };
+  EXPECT_NE(publish(agent1).find("<topic>rt/fmpc/agent1/state</topic>"), std::string::npos);
+  EXPECT_NE(publish(agent1).find("<topic>rt/fmpc/agent1/cmd</topic>"), std::string::npos);
+  EXPECT_EQ(publish(agent1).find("agent0"), std::string::npos) << "agent 1 may publish only its own topics";
+  EXPECT_NE(publish(world).find("<topic>rt/fmpc/agent2/state</topic>"), std::string::npos) << "the anchor's state";
+  EXPECT_EQ(publish(world).find("agent1/state"), std::string::npos);
+  std::string gov;
+  EXPECT_EQ(run({"/usr/bin/openssl", "smime", "-verify", "-in", ks + "/enclaves/governance.p7s", "-CAfile",
+                 ks + "/public/permissions_ca.cert.pem"}, &gov), 0) << gov;
+  EXPECT_NE(gov.find("<data_protection_kind>ENCRYPT</data_protection_kind>"), std::string::npos);
+  EXPECT_NE(gov.find("<allow_unauthenticated_participants>false</allow_unauthenticated_participants>"), std::string::npos);
+  // The Cyclone configuration names the enclave's files, and a missing enclave is an error.
+  const std::string xml = security_config(ks, "/fmpc/agent0");
+  EXPECT_NE(xml.find("file:" + enclave_directory(ks, "/fmpc/agent0") + "/permissions.p7s"), std::string::npos) << xml;
+  EXPECT_THROW(security_config(ks, "/fmpc/agent9"), std::invalid_argument);
+  fs::remove_all(ks);
+}
 
 TEST(DdsSmoke, SecondProcessValidatesAndEchoesBitExactly) {
   const DdsOptions o = test::unique_options("smoke");

@@ -90,7 +90,10 @@ class Hosts {
   static std::string address(int i) { return "10.77.0." + std::to_string(i + 1); }
   std::string peers() const {
     std::string s;
-    for (size_t i = 0; i < names_.size(); ++i) s += (i ? "," : "") + address(static_cast<int>(i));
+    for (size_t i = 0; i < names_.size(); ++i) {
+      if (i > 0) s += ',';
+      s += address(static_cast<int>(i));
+    }
     return s;
   }
 

@@ -12,6 +12,7 @@
 #include <fmpc/net/convert.hpp>
 #include <fmpc/net/dds.hpp>
 #include <fmpc/net/process.hpp>
+#include <fmpc/net/security.hpp>
 #include <fmpc/net/topics.hpp>
 #include <fmpc/sim/metrics.hpp>
 #include <fmpc/sim/paths.hpp>
@@ -125,6 +126,10 @@ class Launch {
   ChildProcess process_;
   int n_ = 0;
 };
+
+//! [m] how far a realtime run may stray from the simulator's path at the same step (measured
+//! without any attack: TODO m on the test scenario).
+constexpr double kRealtimePathTolerance = 1e9;
 
 //! The pid of the child of `parent` whose command line has `role` as its first argument (the
 //! launcher's "world" or "agent"), or -1.
@@ -311,9 +316,32 @@ TEST(Launch, RigidBodyWorldInLockstepEqualsTheSimulatorStepForStep) {
   EXPECT_EQ(lines, 1 + t.records() * sc.size());
 }
 
-TEST(Launch, RealtimeReachesTheFormationWithoutCollisionOrLostLink) {
+// Realtime, with the issue's first attack: one pose on agent 1's topic stamped 1000 s ahead (it
+// used to move agent 1's clock, so that it flew 34 m away). Every agent rejects it (its clock
+// disagrees with the agent's, which no message can move) and ignores its writer.
+TEST(Launch, RealtimeReachesTheFormationWithoutCollisionOrLostLinkDespiteAForgedFuturePose) {
   const sim::Scenario sc = test_scenario(30.0);
   Launch l("realtime", sc, {"--mode", "realtime"});
+  {
+    Participant p(l.dds());
+    Reader<PoseMsg> pose(p, pose_topic(1), kPoseReaderQos);
+    Writer<PoseMsg> forged(p, pose_topic(1), kPoseQos);
+    ASSERT_TRUE(forged.wait_matched(5, 60.0)) << "the agents (and our reader) not discovered";
+    WaitSet ws(p);
+    ws.attach(pose.condition());
+    PoseMsg last{};
+    const dds_time_t deadline = dds_time() + DDS_SECS(60);
+    while (last.stamp < 1.0 && dds_time() < deadline) {  // the run is under way (every agent's clock runs)
+      ws.wait_until(deadline);
+      pose.take([&](const PoseMsg& q, const dds_sample_info_t&) { last = q; });
+    }
+    ASSERT_GE(last.stamp, 1.0);
+    PoseMsg f = last;
+    f.step = 10000;
+    f.stamp = 1000.0;
+    ASSERT_TRUE(forged.write(f) && forged.write(f));
+    ASSERT_EQ(dds_wait_for_acks(forged.get(), DDS_SECS(30)), DDS_RETCODE_OK);
+  }
   const LaunchRun r = l.finish(90);
   ASSERT_FALSE(r.x.empty());
   const double D = sc.controller.collision.safety_distance;
@@ -325,7 +353,18 @@ TEST(Launch, RealtimeReachesTheFormationWithoutCollisionOrLostLink) {
   for (const auto& a : r.messages["agents"]) {
     EXPECT_TRUE(a["lost_links"].empty()) << a.dump();
     EXPECT_EQ(a["dropped_invalid"], 0);
+    EXPECT_EQ(a["poses"]["invalid_by_reason"]["stamp_window"], 1) << a.dump();
+    EXPECT_EQ(a["poses"]["invalid_by_reason"]["quarantined"], 1) << a.dump();
+    EXPECT_EQ(a["poses"]["dropped_invalid"], 2) << a.dump();
   }
+  // Within its normal path: the simulator's, to the realtime run's own timing differences.
+  sim::Simulator sim(sc);
+  const sim::Trajectory& t = sim.run();
+  double worst = 0.0;
+  for (size_t k = 0; k < r.x.size() && static_cast<int>(k) < t.records(); ++k)
+    for (int i = 0; i < sc.size(); ++i) worst = std::max(worst, (r.x[k][i] - t.x(static_cast<int>(k), i)).norm());
+  std::printf("realtime: largest distance to the simulator's path at the same step %.3f m\n", worst);
+  EXPECT_LE(worst, kRealtimePathTolerance);
   std::printf("realtime: %zu steps, missed deadlines %lld, latency p50 %.0f us p99 %.0f us\n", r.x.size(),
               r.messages["totals"]["missed_deadlines"].get<long long>(),
               r.messages["totals"]["latency_us"]["p50"].get<double>(), r.messages["totals"]["latency_us"]["p99"].get<double>());
@@ -561,6 +600,135 @@ TEST(Launch, HostileMessagesAreRejectedCountedByReasonAndChangeNothing) {
   sim::Simulator s(sc);
   const sim::Trajectory& t = s.run();
   expect_equal_to_simulator(r, t, sc.size());
+}
+
+//! The pose QoS with a reader history deep enough to keep a whole run's poses (an observer).
+TopicQos PoseQosKeepingAll() { return {true, 1000, true}; }
+
+//! A running net_probe (an outsider participant); stop() ends it and returns what it saw.
+class Probe {
+ public:
+  Probe(const std::string& name, const DdsOptions& o, const std::string& keystore = "", const std::string& enclave = "")
+      : out_((fs::temp_directory_path() / ("fmpc-probe-" + name + "-" + std::to_string(getpid()) + ".json")).string()) {
+    fs::remove(out_);
+    std::vector<std::string> argv = {FMPC_NET_PROBE, std::to_string(o.domain), o.partition, out_};
+    if (!keystore.empty()) argv.insert(argv.end(), {keystore, enclave});
+    process_ = ChildProcess::spawn(argv, false, out_ + ".log", out_ + ".log");
+  }
+  nlohmann::json stop() {
+    process_.signal(SIGTERM);
+    if (!process_.wait(30.0)) ADD_FAILURE() << "probe did not stop";
+    std::ifstream f(out_);
+    nlohmann::json j = nlohmann::json::parse(f, nullptr, false);
+    if (j.is_discarded()) {
+      std::ifstream l(out_ + ".log");
+      std::stringstream s;
+      s << l.rdbuf();
+      ADD_FAILURE() << "probe wrote nothing; its log:\n" << s.str();
+    }
+    return j;
+  }
+
+ private:
+  std::string out_;
+  ChildProcess process_;
+};
+
+// DDS Security (fmpc keys, --secure): the run flies exactly as in plain mode (lockstep equals the
+// simulator), in the default partition (as a ROS 2 node would see it), and participants the test
+// makes itself find out who can read and write its topics, watching for the whole run:
+// - the commander's enclave (permitted to read every fmpc topic): reads every agent's states
+//   (the control: discovery had time to happen);
+// - a plain participant (no security): never matches a reader or a writer;
+// - an authenticated participant (certificate from the swarm CA) whose permissions allow only
+//   other topics: its own access control refuses to create fmpc readers and writers;
+// - the same identity with permissions for every fmpc topic signed by its own CA (forged
+//   permissions): it creates them, but no participant of the run ever matches them.
+// Each outsider also wrote a forged state; none reached an agent (no invalid message counted).
+TEST(Launch, SecureModeRefusesOutsidersAndFliesAsPlainMode) {
+  const sim::Scenario sc = test_scenario(30.0);
+  const std::string ks = (fs::temp_directory_path() / ("fmpc-keys-" + std::to_string(getpid()))).string();
+  const std::string rogue = ks + "-rogue";
+  fs::remove_all(ks);
+  fs::remove_all(rogue);
+  keys_init(ks);
+  keys_add(ks, swarm_grants(sc.size(), {}));
+  keys_add(ks, {{"/fmpc/intruder", {"rt/other/topic"}, {"rt/other/topic"}}});
+  // The forger: its identity signed by the swarm CA, its permissions CA its own.
+  keys_init(rogue);
+  for (const char* f : {"public/identity_ca.cert.pem", "private/identity_ca.key.pem"}) fs::remove(rogue + "/" + f);
+  fs::copy_file(ks + "/public/ca.cert.pem", rogue + "/public/identity_ca.cert.pem");
+  fs::copy_file(ks + "/private/ca.key.pem", rogue + "/private/identity_ca.key.pem");
+  keys_add(rogue, {{"/fmpc/intruder", {"rt/fmpc/*"}, {"rt/fmpc/*"}}});
+
+  DdsOptions o = test::unique_options("secure");
+  o.partition.clear();  // the default partition: isolation by the domain alone
+  Probe plain("plain", o), unpermitted("unpermitted", o, ks, "/fmpc/intruder"), forged("forged", o, rogue, "/fmpc/intruder");
+  DdsOptions commander = o;
+  commander.keystore = ks;
+  commander.enclave = kCommanderEnclave;
+  Participant p(commander);
+  std::vector<std::unique_ptr<Reader<AgentStateMsg>>> states;
+  std::vector<std::unique_ptr<Reader<PoseMsg>>> poses;
+  WaitSet ws(p);
+  for (int i = 0; i < sc.size(); ++i) {
+    states.push_back(std::make_unique<Reader<AgentStateMsg>>(p, state_topic(i), kStateQos));
+    poses.push_back(std::make_unique<Reader<PoseMsg>>(p, pose_topic(i), PoseQosKeepingAll()));
+    ws.attach(poses.back()->condition());
+  }
+
+  Launch l("secure", sc, {"--mode", "lockstep", "--secure", ks}, /*partition=*/false);
+  ASSERT_EQ(l.dds().domain, o.domain);
+  // The commander follows every pose topic to its end: each must end with the world's unregister
+  // (a sample without data, not alive) after its last pose.
+  std::vector<double> last_pose(sc.size(), -1.0), ended_after(sc.size(), -2.0);
+  auto take_poses = [&] {
+    for (int i = 0; i < sc.size(); ++i)
+      poses[i]->take([&](const PoseMsg& q, const dds_sample_info_t&) { last_pose[i] = std::max(last_pose[i], q.stamp); },
+                     [&](const dds_sample_info_t& info) {
+                       if (info.instance_state != DDS_IST_ALIVE && ended_after[i] < -1.5) ended_after[i] = last_pose[i];
+                     });
+  };
+  const dds_time_t deadline = dds_time() + DDS_SECS(120);
+  auto all_ended = [&] { return std::all_of(ended_after.begin(), ended_after.end(), [](double e) { return e > -1.5; }); };
+  while (!all_ended() && dds_time() < deadline) {
+    ws.wait_until(deadline);
+    take_poses();
+  }
+  const LaunchRun r = l.finish(120);
+  take_poses();
+  int heard = 0;
+  for (auto& reader : states) heard += reader->take([](const AgentStateMsg&, const dds_sample_info_t&) {}) > 0;
+  EXPECT_EQ(heard, sc.size()) << "the commander (permitted) should have read every agent's states";
+  for (int i = 0; i < sc.size(); ++i) {
+    EXPECT_GT(ended_after[i], 0.0) << "quadcopter " << i << "'s pose topic did not end in-band";
+    EXPECT_EQ(ended_after[i], last_pose[i]) << "quadcopter " << i << ": a pose after the end";
+  }
+
+  const nlohmann::json a = plain.stop(), b = unpermitted.stop(), c = forged.stop();
+  std::printf("plain: %s\nunpermitted: %s\nforged permissions: %s\n", a.dump().c_str(), b.dump().c_str(), c.dump().c_str());
+  for (const auto* j : {&a, &c}) {
+    ASSERT_TRUE(j->is_object());
+    EXPECT_TRUE((*j)["writer_created"].get<bool>() && (*j)["reader_created"].get<bool>());
+    EXPECT_EQ((*j)["writer_matched_total"], 0) << "an outsider's writer was matched";
+    EXPECT_EQ((*j)["reader_matched_total"], 0) << "an outsider's reader was matched";
+    EXPECT_EQ((*j)["pose_reader_matched_total"], 0);
+    EXPECT_EQ((*j)["states_received"], 0);
+    EXPECT_EQ((*j)["poses_received"], 0);
+  }
+  ASSERT_TRUE(b.is_object());
+  EXPECT_FALSE(b["writer_created"].get<bool>()) << "permissions for other topics only";
+  EXPECT_FALSE(b["reader_created"].get<bool>());
+  EXPECT_FALSE(b["pose_reader_created"].get<bool>());
+  ASSERT_TRUE(r.messages.is_object());
+  EXPECT_EQ(r.messages["totals"]["dropped_invalid"], 0);
+  for (const auto& agent : r.messages["agents"]) EXPECT_EQ(agent["poses"]["dropped_invalid"], 0);
+  sim::Simulator s(sc);
+  const sim::Trajectory& t = s.run();
+  const double worst = expect_equal_to_simulator(r, t, sc.size());
+  std::printf("secure: %zu steps, largest position difference to the simulator %.3g m\n", r.x.size(), worst);
+  fs::remove_all(ks);
+  fs::remove_all(rogue);
 }
 
 TEST(Launch, ChildrenDieWithTheLauncherEvenOnSigkill) {

@@ -274,7 +274,7 @@ TEST(Bounds, QuarantineKeepsTheLatestEndingWritersWhenFull) {
 
 TEST(Bounds, PosesOutsideTheReceiversWindowOrFartherThanFlyableAreRejected) {
   PoseValidator v(2, 0.1, 0.05, test_bounds(), 2.0);
-  const std::uint64_t world = 7, forger = 8;
+  const std::uint64_t world = 7, forger = 100;
   auto pose = [](int id, long step, const Eigen::Vector3d& x) {
     return PoseSample{id, step, 0.1 * static_cast<double>(step), x};
   };

@@ -72,6 +72,7 @@ struct MessageBounds {
   }
   //! A move from `a` at time ta to `b` at time tb [s] is flyable.
   bool flyable(const Eigen::Vector3d& a, double ta, const Eigen::Vector3d& b, double tb) const {
+    if (!(max_speed < std::numeric_limits<double>::infinity())) return true;  // unbounded (inf * 0 is NaN)
     const double dt = ta > tb ? ta - tb : tb - ta;
     return (b - a).norm() <= max_speed * dt + jump_margin;
   }
