@@ -1,7 +1,7 @@
 // Test participant of the security tests: an outsider that tries to read and write a run's
-// topics. It creates a reader and a writer on rt/fmpc/agent1/state and a reader on
-// rt/fmpc/agent1/pose, writes one forged state (transient-local: any reader that ever matched the
-// writer would receive it), and takes whatever arrives until SIGTERM. Then it prints one JSON
+// topics. It creates a writer on rt/fmpc/agent2/state, a reader on rt/fmpc/agent1/state (another
+// topic: its own writer does not match its own reader) and one on rt/fmpc/agent1/pose, writes one
+// forged state of agent 2 (transient-local: any reader that ever matched the writer would get it), and takes whatever arrives until SIGTERM. Then it prints one JSON
 // line: whether each entity could be created, the cumulative matched counts (total_count: 0 means
 // "never matched anyone") and the samples received.
 //
@@ -41,7 +41,7 @@ int main(int argc, char** argv) {
   std::unique_ptr<Reader<PoseMsg>> pose;
   std::string errors;
   try {
-    w = std::make_unique<Writer<AgentStateMsg>>(p, state_topic(1), kStateQos);
+    w = std::make_unique<Writer<AgentStateMsg>>(p, state_topic(2), kStateQos);
   } catch (const std::exception& e) {
     errors += std::string(e.what()) + "; ";
   }
@@ -59,7 +59,7 @@ int main(int argc, char** argv) {
   // neighbours' view of it: a current-looking stamp, a plausible position, a plan at full speed.
   if (w) {
     fmpc::AgentMessage m;
-    m.id = 1;
+    m.id = 2;
     m.stamp = m.plan_stamp = 0.0;
     m.position = {0.5, 0.5, 1.0};
     m.plan_length = 10;

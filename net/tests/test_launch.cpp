@@ -644,6 +644,7 @@ class Probe {
 //   other topics: its own access control refuses to create fmpc readers and writers;
 // - the same identity with permissions for every fmpc topic signed by its own CA (forged
 //   permissions): it creates them, but no participant of the run ever matches them.
+// (Each outsider writes on agent 2's state topic and reads agent 1's state and pose topics.)
 // Each outsider also wrote a forged state; none reached an agent (no invalid message counted).
 TEST(Launch, SecureModeRefusesOutsidersAndFliesAsPlainMode) {
   const sim::Scenario sc = test_scenario(30.0);
