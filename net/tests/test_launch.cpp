@@ -325,7 +325,7 @@ TEST(Launch, RealtimeReachesTheFormationWithoutCollisionOrLostLinkDespiteAForged
   {
     Participant p(l.dds());
     Reader<PoseMsg> pose(p, pose_topic(1), kPoseReaderQos);
-    Writer<PoseMsg> forged(p, pose_topic(1), kPoseQos);
+    Writer<PoseMsg> forged(p, pose_topic(1), TopicQos{true, 4, true});  // both samples kept
     ASSERT_TRUE(forged.wait_matched(5, 60.0)) << "the agents (and our reader) not discovered";
     WaitSet ws(p);
     ws.attach(pose.condition());
@@ -539,7 +539,9 @@ TEST(Launch, HostileMessagesAreRejectedCountedByReasonAndChangeNothing) {
   }
   // Poses of quadcopter 1 (every agent reads them): the first case, one stamped 1000 s
   // ahead; and one at the current stamp 2 m from the measured position.
-  Writer<PoseMsg> forged_future(p, pose_topic(1), kPoseQos), forged_jump(p, pose_topic(1), kPoseQos);
+  // (A history of 4: with the world's depth 1 the second sample replaces the first in the writer.)
+  const TopicQos deep{true, 4, true};
+  Writer<PoseMsg> forged_future(p, pose_topic(1), deep), forged_jump(p, pose_topic(1), deep);
   ASSERT_TRUE(forged_future.wait_matched(5, 60.0) && forged_jump.wait_matched(5, 60.0)) << "agents 0-3 not discovered";
   PoseMsg fp = pose;
   fp.step = 10000;
