@@ -10,6 +10,7 @@
 #include "test_support.hpp"
 
 #include <fmpc/net/process.hpp>
+#include <fmpc/net/security.hpp>
 #include <fmpc/sim/paths.hpp>
 #include <fmpc/sim/scenario.hpp>
 #include <fmpc/sim/simulator.hpp>
@@ -118,11 +119,12 @@ std::vector<std::vector<Eigen::Vector3d>> read_positions(const std::string& path
   return x;
 }
 
-TEST(Hosts, LockstepAcrossThreeNetworkNamespacesEqualsTheSimulator) {
+//! The run across three hosts; `secure`: with DDS Security (a keystore made here).
+void fly_across_hosts(const std::string& name, bool secure) {
   sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/gazebo_column.yaml"));
   sc.noise.position_stddev = 0.0;
   sc.duration = 4.0;  // 41 steps
-  const std::string tag = std::to_string(getpid());
+  const std::string tag = std::to_string(getpid()) + name;
   const std::string dir = (fs::temp_directory_path() / ("fmpc-hosts-" + tag)).string();
   fs::remove_all(dir);
   fs::create_directories(dir);
@@ -131,12 +133,19 @@ TEST(Hosts, LockstepAcrossThreeNetworkNamespacesEqualsTheSimulator) {
   // host 0: the world; host 1: agents 0 and 1; host 2: agents 2 and 3.
   Hosts hosts(3, tag, dir);
   ASSERT_TRUE(hosts.ok()) << "cannot make the test's network namespaces: " << hosts.error();
-  const DdsOptions o = test::unique_options("hosts");
+  const DdsOptions o = test::unique_options(name);
+  std::vector<std::string> security;
+  if (secure) {
+    keys_init(dir + "/keys");
+    keys_add(dir + "/keys", swarm_grants(sc.size(), {}));
+    security = {"--secure", dir + "/keys"};
+  }
   auto on_host = [&](int h, std::vector<std::string> args, const std::string& log) {
     std::vector<std::string> argv = {kIp, "netns", "exec", hosts.name(h), FMPC_EXECUTABLE};
     argv.insert(argv.end(), args.begin(), args.end());
     argv.insert(argv.end(), {"--mode", "lockstep", "--domain", std::to_string(o.domain), "--interface", "eth0",
                              "--peers", hosts.peers()});
+    argv.insert(argv.end(), security.begin(), security.end());
     std::printf("%s\n", [&] {
       std::string s;
       for (size_t q = 2; q < argv.size(); ++q) s += argv[q] + " ";
@@ -165,9 +174,13 @@ TEST(Hosts, LockstepAcrossThreeNetworkNamespacesEqualsTheSimulator) {
       ASSERT_LE(d, 1e-9) << "step " << k << " agent " << i;
       worst = std::max(worst, d);
     }
-  std::printf("three hosts: %d steps, largest position difference to the simulator %.3g m\n", t.records(), worst);
+  std::printf("three hosts%s: %d steps, largest position difference to the simulator %.3g m\n", secure ? " (secure)" : "", t.records(), worst);
   fs::remove_all(dir);
 }
+
+TEST(Hosts, LockstepAcrossThreeNetworkNamespacesEqualsTheSimulator) { fly_across_hosts("hosts", false); }
+
+TEST(Hosts, SecureLockstepAcrossThreeNetworkNamespacesEqualsTheSimulator) { fly_across_hosts("shosts", true); }
 
 }  // namespace
 }  // namespace fmpc::net
