@@ -26,6 +26,7 @@
 #include <unistd.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -127,9 +128,10 @@ class Launch {
   int n_ = 0;
 };
 
-//! [m] how far a realtime run may stray from the simulator's path at the same step (measured
-//! without any attack: TODO m on the test scenario).
-constexpr double kRealtimePathTolerance = 1e9;
+//! [m] how far a realtime run may stray from the path the simulator flies (measured 0.18-0.78 m
+//! on gazebo_column, the realtime start and timing differing; the unprotected forged pose of
+//! issue 17 took a quadcopter 34 m away).
+constexpr double kRealtimePathTolerance = 1.5;
 
 //! The pid of the child of `parent` whose command line has `role` as its first argument (the
 //! launcher's "world" or "agent"), or -1.
@@ -357,13 +359,23 @@ TEST(Launch, RealtimeReachesTheFormationWithoutCollisionOrLostLinkDespiteAForged
     EXPECT_EQ(a["poses"]["invalid_by_reason"]["quarantined"], 1) << a.dump();
     EXPECT_EQ(a["poses"]["dropped_invalid"], 2) << a.dump();
   }
-  // Within its normal path: the simulator's, to the realtime run's own timing differences.
+  // Within its normal path: every position near the path the simulator flies (the polyline of
+  // its positions; realtime starts later and differs in timing, not in where it goes).
   sim::Simulator sim(sc);
   const sim::Trajectory& t = sim.run();
   double worst = 0.0;
-  for (size_t k = 0; k < r.x.size() && static_cast<int>(k) < t.records(); ++k)
-    for (int i = 0; i < sc.size(); ++i) worst = std::max(worst, (r.x[k][i] - t.x(static_cast<int>(k), i)).norm());
-  std::printf("realtime: largest distance to the simulator's path at the same step %.3f m\n", worst);
+  for (int i = 0; i < sc.size(); ++i)
+    for (const auto& step : r.x) {
+      double nearest = std::numeric_limits<double>::infinity();
+      for (int k = 0; k + 1 < t.records(); ++k) {
+        const Eigen::Vector3d a = t.x(k, i), b = t.x(k + 1, i);
+        const double len2 = (b - a).squaredNorm();
+        const double u = len2 > 0 ? std::clamp((step[i] - a).dot(b - a) / len2, 0.0, 1.0) : 0.0;
+        nearest = std::min(nearest, (step[i] - (a + u * (b - a))).norm());
+      }
+      worst = std::max(worst, nearest);
+    }
+  std::printf("realtime: largest distance to the simulator's path %.3f m\n", worst);
   EXPECT_LE(worst, kRealtimePathTolerance);
   std::printf("realtime: %zu steps, missed deadlines %lld, latency p50 %.0f us p99 %.0f us\n", r.x.size(),
               r.messages["totals"]["missed_deadlines"].get<long long>(),
