@@ -334,6 +334,8 @@ int cmd_bench_dds(const Args& args) {
   lo.runtime.mode = net::TimingMode::kRealtime;
   lo.runtime.dds.domain = static_cast<int>(p.integer("--domain", 0));
   lo.runtime.dds = net::with_environment(lo.runtime.dds);
+  // A partition of its own: a benchmark must not share samples with another run on the domain.
+  lo.runtime.dds.partition = "fmpc-bench-" + std::to_string(getpid());
   if (p.flag("--secure")) {  // a keystore of the bench's own: OUT/keys (the CA kept, the enclaves renewed)
     lo.runtime.dds.keystore = out + "/keys";
     if (!std::filesystem::exists(lo.runtime.dds.keystore + "/public/ca.cert.pem")) net::keys_init(lo.runtime.dds.keystore);

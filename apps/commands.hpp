@@ -1,6 +1,9 @@
 // The subcommands of `fmpc`. Each takes the arguments after its own name and returns the exit
 // status: 0 the job ran (whatever its outcome), 2 invalid input (message on stderr, nothing
 // written), 1 internal error. Throwing std::invalid_argument also means 2 (main() prints it).
+// Exceptions: `fmpc launch` and `bench dds` return 1 also when the run failed (the reasons
+// printed), `fmpc agent` and `world` 1 when their peers were not discovered (docs/dds.md,
+// "Exit codes").
 #pragma once
 
 #include <string>

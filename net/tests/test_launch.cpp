@@ -245,8 +245,8 @@ TEST(Launch, LockstepWithoutNoiseEqualsTheSimulatorStepForStep) {
   sc.noise.position_stddev = 0.0;
   sc.duration = 4.0;  // 41 steps
   Launch l("lockstep", sc, {"--mode", "lockstep"});
-  const LaunchRun r = l.finish(90, 1);  // 4 s is too short to reach the formation: a failed run
-  expect_failed_for(r, "formation not reached");
+  const LaunchRun r = l.finish(90);  // the column's formation is reached within the 4 s: exit 0
+  EXPECT_TRUE(r.messages["success"].get<bool>());
   sim::Simulator s(sc);
   const sim::Trajectory& t = s.run();
   const double worst = expect_equal_to_simulator(r, t, sc.size());
@@ -275,7 +275,7 @@ TEST(Launch, HoveringAnchorSharesItsZeroPlanFromTheFirstStepAsInProcess) {
   EXPECT_EQ((planless[{0, 2}]), 0) << "in-process the anchor always shares a (zero) plan";
   EXPECT_EQ((planless[{0, 1}]), 1) << "in-process a controlled neighbour has no plan at step 0 only";
   Launch l("anchor", sc, {"--mode", "lockstep"});
-  const LaunchRun r = l.finish(90, 1);  // 2 s: formation not reached
+  const LaunchRun r = l.finish(90, 1);  // 2 s: the formation not reached, a failed run (exit 1)
   expect_failed_for(r, "formation not reached");
   ASSERT_TRUE(r.messages.is_object());
   int checked = 0;
