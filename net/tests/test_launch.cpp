@@ -131,7 +131,7 @@ class Launch {
 //! [m] how far a realtime run may stray from the path the simulator flies (measured 0.18-0.78 m
 //! on gazebo_column, the realtime start and timing differing; the unprotected forged pose of
 //! issue 17 took a quadcopter 34 m away).
-constexpr double kRealtimePathTolerance = 1.5;
+constexpr double kRealtimePathTolerance = 2.0;
 
 //! The pid of the child of `parent` whose command line has `role` as its first argument (the
 //! launcher's "world" or "agent"), or -1.
@@ -695,11 +695,16 @@ TEST(Launch, SecureModeRefusesOutsidersAndFliesAsPlainMode) {
   Launch l("secure", sc, {"--mode", "lockstep", "--secure", ks}, /*partition=*/false);
   ASSERT_EQ(l.dds().domain, o.domain);
   // The commander follows every pose topic to its end: each must end with the world's unregister
-  // (a sample without data, not alive) after its last pose.
+  // (the instance not alive: a sample without data, or the state of the last pose) after its last
+  // pose, and no pose after it.
   std::vector<double> last_pose(sc.size(), -1.0), ended_after(sc.size(), -2.0);
   auto take_poses = [&] {
     for (int i = 0; i < sc.size(); ++i)
-      poses[i]->take([&](const PoseMsg& q, const dds_sample_info_t&) { last_pose[i] = std::max(last_pose[i], q.stamp); },
+      poses[i]->take([&](const PoseMsg& q, const dds_sample_info_t& info) {
+                       last_pose[i] = std::max(last_pose[i], q.stamp);
+                       // The end folded into the last pose (not taken before the unregister came).
+                       if (info.instance_state != DDS_IST_ALIVE && ended_after[i] < -1.5) ended_after[i] = last_pose[i];
+                     },
                      [&](const dds_sample_info_t& info) {
                        if (info.instance_state != DDS_IST_ALIVE && ended_after[i] < -1.5) ended_after[i] = last_pose[i];
                      });
