@@ -21,6 +21,8 @@ void DdsOptions::validate() const {
       throw std::invalid_argument(std::string(field) + ": '" + v + "' must be non-empty, without <>&\"' , or spaces");
   };
   xml_safe(interface, "dds.interface");
+  if (keystore.find_first_of(",<>&\"") != std::string::npos)  // it goes into a comma-separated configuration
+    throw std::invalid_argument("--secure: keystore path '" + keystore + "' must not contain , < > & or \"");
   for (const auto& a : peers) xml_safe(a, "dds.peers");
   for (char c : partition)
     if (c == '<' || c == '>' || c == '&' || c == '"' || c == '*' || c == '?')

@@ -692,7 +692,12 @@ TEST(Launch, SecureModeRefusesOutsidersAndFliesAsPlainMode) {
     ws.attach(poses.back()->condition());
   }
 
-  Launch l("secure", sc, {"--mode", "lockstep", "--secure", ks}, /*partition=*/false);
+  // With a configuration of the user's (--dds-config: the built-in loopback one as text), so that
+  // the <Security> fragment's merge with it is what is tested here (net_hosts_test covers the
+  // built-in configuration with --secure).
+  DdsOptions builtin = o;
+  builtin.keystore.clear();
+  Launch l("secure", sc, {"--mode", "lockstep", "--secure", ks, "--dds-config", cyclone_config(builtin)}, /*partition=*/false);
   ASSERT_EQ(l.dds().domain, o.domain);
   // The commander follows every pose topic to its end: each must end with the world's unregister
   // (the instance not alive: a sample without data, or the state of the last pose) after its last
