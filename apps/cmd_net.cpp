@@ -97,11 +97,12 @@ const std::string& scenario_path(const ArgParser& p, const char* command) {
 }  // namespace
 
 int cmd_agent(const Args& args) {
-  const ArgParser p(args, with(kRuntimeOptions, {"--id", "--stats"}), {});
+  const ArgParser p(args, with(kRuntimeOptions, {"--id", "--stats"}), {"--joining"});
   const auto sc = sim::load_scenario(scenario_path(p, "agent"));
   if (!p.value("--id")) throw std::invalid_argument("--id I is required");
   net::RuntimeOptions o = runtime_options(p);
   o.stats = p.value("--stats").value_or("");
+  o.joining = p.flag("--joining");
   return net::run_agent(sc, static_cast<int>(p.integer("--id", -1)), o);
 }
 

@@ -182,6 +182,7 @@ class Agent {
     c.id = id_;
     c.step = -1;
     c.status = 255;
+    ready_at_ = dds_time();
     cmd_writer_.write(c);
     return true;
   }
@@ -238,7 +239,15 @@ class Agent {
     }
     const PoseSample sample{p.id, p.step, p.stamp, from_dds(p.position)};
     const double inf = std::numeric_limits<double>::infinity();
-    double earliest = -inf, latest = sc_.duration + dt_;  // before this agent's clock runs: any stamp of the run
+    // Before this agent's first own pose: a run it joins may be anywhere in its duration; in
+    // lockstep a run it starts with begins at step 0 (the world starts only once every agent is
+    // ready, and publishes step 1 only once every agent has answered step 0).
+    const bool fresh = !opt_.joining && opt_.mode == TimingMode::kLockstep;
+    double earliest = -inf, latest = fresh ? 0.0 : sc_.duration + dt_;
+    if (!opt_.joining && ready_at_ == 0) {  // no genuine pose exists before this agent said ready
+      pose_validator_->reject(Verdict::kStampWindow, info.publication_handle, wall);
+      return;
+    }
     if (opt_.mode == TimingMode::kLockstep) {
       if (have_pose_[id_]) latest = pose_[id_].stamp + dt_;  // the world is at most a step ahead
     } else if (epoch_ns_ != 0) {
@@ -252,9 +261,13 @@ class Agent {
         return;
       }
     } else {
-      // No clock yet: the pose's source time must be this host's now (within the lease).
+      // No clock yet: the pose's source time must be this host's now (within the lease), and, in
+      // a run this agent starts with, the world's t = 0 (the epoch it implies) after this agent's
+      // "ready" on its own clock: so the first pose cannot set the clock either, beyond that.
       const double age_s = static_cast<double>(wall - info.source_timestamp) * 1e-9;
-      if (!(age_s >= -opt_.future_tolerance && age_s <= opt_.dds.lease_duration)) {
+      const dds_time_t epoch = info.source_timestamp - static_cast<dds_time_t>(p.stamp / opt_.speed * 1e9);
+      const bool after_ready = opt_.joining || epoch >= ready_at_ - static_cast<dds_time_t>(opt_.future_tolerance * 1e9);
+      if (!(age_s >= -opt_.future_tolerance && age_s <= opt_.dds.lease_duration) || !std::isfinite(p.stamp) || !after_ready) {
         pose_validator_->reject(Verdict::kStampWindow, info.publication_handle, wall);
         return;
       }
@@ -648,6 +661,7 @@ class Agent {
   std::unique_ptr<MessageValidator> validator_;
   std::unique_ptr<PoseValidator> pose_validator_;
   dds_instance_handle_t pose_writer_ = 0;  //!< the writer of the last accepted own pose
+  dds_time_t ready_at_ = 0;                //!< when this agent said "ready" (its own clock)
   std::mt19937_64 rng_;
   std::uniform_real_distribution<double> uniform_{0.0, 1.0};
 

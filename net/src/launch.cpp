@@ -125,6 +125,7 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
     const std::string tag = agent_tag(i, runs[i]);
     std::vector<std::string> a = {exe, "agent", lo.scenario_path, "--id", std::to_string(i), "--stats", logs + "/" + tag + ".json"};
     a.insert(a.end(), common.begin(), common.end());
+    if (runs[i] > 0) a.push_back("--joining");  // a restart joins the run under way
     agents[i] = ChildProcess::spawn(a, false, logs + "/" + tag + ".log", logs + "/" + tag + ".log");
     ++runs[i];
   };
@@ -243,6 +244,36 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
                  {"dropped_injected", dropped},
                  {"missed_deadlines", missed},
                  {"latency_us", {{"count", latency.count()}, {"p50", latency.quantile(0.5)}, {"p99", latency.quantile(0.99)}, {"max", latency.max()}}}};
+  // The connectivity violations of the run (sim/metrics.cpp's count) without the edges of the
+  // agents it killed: the positions from positions_exact.csv, summarized with those edges removed.
+  auto violations_without_killed = [&] {
+    sim::Scenario without = sc;
+    for (const auto& f : faults)
+      if (f.killed) {
+        without.adjacency.row(f.kill.agent).setZero();
+        without.adjacency.col(f.kill.agent).setZero();
+      }
+    sim::Trajectory tr;
+    tr.agents = sc.size();
+    std::ifstream in(lo.out + "/positions_exact.csv");
+    std::string line;
+    std::getline(in, line);  // header
+    int step = 0, agent = 0;
+    double x = 0, y = 0, z = 0;
+    while (std::getline(in, line))
+      if (std::sscanf(line.c_str(), "%d,%d,%lf,%lf,%lf", &step, &agent, &x, &y, &z) == 5) {
+        if (agent == 0) {
+          tr.step.push_back(step);
+          tr.time.push_back(step * sc.dt);
+        }
+        tr.position.emplace_back(x, y, z);
+        tr.command.emplace_back(Eigen::Vector3d::Zero());
+        tr.status.push_back(sim::AgentStatus::kOptimal);
+        tr.solve_us.push_back(0.0f);
+      }
+    if (tr.position.size() != static_cast<size_t>(tr.records()) * static_cast<size_t>(sc.size())) return -1;
+    return sim::summarize(without, tr).connectivity_violations;
+  };
   // The flight itself (docs/dds.md, "Exit codes"): a run that ended but failed is a failure too.
   const nlohmann::json summary = read_json(lo.out + "/summary.json");
   if (!summary.is_object()) {
@@ -251,9 +282,13 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
     if (summary.value("collisions", 0) > 0)
       problems.push_back("collision: " + std::to_string(summary.value("collisions", 0)) +
                          " quadcopter-steps closer than D = " + brief(sc.controller.collision.safety_distance) + " m");
-    if (summary.value("connectivity_violations", 0) > 0)
-      problems.push_back("connectivity: " + std::to_string(summary.value("connectivity_violations", 0)) +
-                         " edge-steps farther than E = " + brief(sc.controller.connectivity.max_distance) + " m");
+    // The links of a process the run killed are expected to stretch: counted without them.
+    const int recount = faults.empty() ? -1 : violations_without_killed();
+    const int stretched = recount >= 0 ? recount : summary.value("connectivity_violations", 0);
+    if (stretched > 0)
+      problems.push_back("connectivity: " + std::to_string(stretched) + " edge-steps farther than E = " +
+                         brief(sc.controller.connectivity.max_distance) + " m" +
+                         (recount >= 0 ? " (links of killed agents not counted)" : ""));
     if (!summary.contains("converged_step") || summary["converged_step"].is_null())
       problems.push_back("formation not reached: final formation error " + brief(summary.value("final_formation_error", -1.0)) +
                          " m > " + brief(sc.success.formation_tolerance) + " m at t = " + brief(summary.value("final_time", -1.0)) + " s");

@@ -697,8 +697,19 @@ TEST(Launch, SecureModeRefusesOutsidersAndFliesAsPlainMode) {
   // built-in configuration with --secure).
   DdsOptions builtin = o;
   builtin.keystore.clear();
+  // (A lease far longer than the pause below.)
+  builtin.lease_duration = 30.0;
   Launch l("secure", sc, {"--mode", "lockstep", "--secure", ks, "--dds-config", cyclone_config(builtin)}, /*partition=*/false);
   ASSERT_EQ(l.dds().domain, o.domain);
+  // The control must not depend on timing: once the world is up, pause it (SIGSTOP) until the
+  // commander has matched every agent's state writer (authentication included), so that the
+  // short lockstep run cannot end before the commander could have read it.
+  ASSERT_TRUE(poses[0]->wait_matched(1, 60.0)) << "the world not discovered by the commander";
+  const pid_t world_pid = child_running(l.process().pid(), "world");
+  ASSERT_GT(world_pid, 0);
+  ASSERT_EQ(::kill(world_pid, SIGSTOP), 0);
+  for (int i = 0; i < sc.size(); ++i) EXPECT_TRUE(states[i]->wait_matched(1, 60.0)) << "agent " << i << " not discovered";
+  ::kill(world_pid, SIGCONT);
   // The commander follows every pose topic to its end: each must end with the world's unregister
   // (the instance not alive: a sample without data, or the state of the last pose) after its last
   // pose, and no pose after it.

@@ -62,6 +62,9 @@ struct RuntimeOptions {
   double cmd_timeout = 0.5;       //!< [s] world: a vehicle whose command is older hovers
   double step_timeout = 10.0;     //!< [s wall] lockstep: longest wait for one step's answers
   double start_timeout = 60.0;    //!< [s wall] longest wait for every process to be discovered
+  //! agent: it joins a run under way (a restart): its first pose may be of any step; otherwise
+  //! the first is of step 0, stamped after its own "ready" (docs/dds.md, validation).
+  bool joining = false;
   std::string neighbour_positions = "mocap";  //!< mocap: from poses when seen | message: from states only
   std::string stats;              //!< agent: write its statistics (JSON) here at exit
   std::string out;                //!< world: write trajectory.csv, summary.json, world.json here
