@@ -128,10 +128,10 @@ class Launch {
   int n_ = 0;
 };
 
-//! [m] how far a realtime run may stray from the path the simulator flies (measured 0.18-0.78 m
-//! on gazebo_column, the realtime start and timing differing; the unprotected forged pose of
-//! issue 17 took a quadcopter 34 m away).
-constexpr double kRealtimePathTolerance = 2.0;
+//! [m] how far a realtime run may stray from the path the simulator flies (measured 0.2-0.8 m on
+//! gazebo_column on a quiet machine, up to 2.4 m under a load average of 15, the realtime start
+//! and timing differing; the unprotected forged pose of issue 17 took a quadcopter 34 m away).
+constexpr double kRealtimePathTolerance = 5.0;
 
 //! The pid of the child of `parent` whose command line has `role` as its first argument (the
 //! launcher's "world" or "agent"), or -1.
@@ -661,7 +661,10 @@ class Probe {
 // (Each outsider writes on agent 2's state topic and reads agent 1's state and pose topics.)
 // Each outsider also wrote a forged state; none reached an agent (no invalid message counted).
 TEST(Launch, SecureModeRefusesOutsidersAndFliesAsPlainMode) {
-  const sim::Scenario sc = test_scenario(30.0);
+  // 1500 lockstep steps (a few seconds): the window in which the commander, authenticating while
+  // the agents do, reads the run, and the outsiders try to.
+  sim::Scenario sc = test_scenario(150.0);
+  sc.success.stop_when_settled = false;
   const std::string ks = (fs::temp_directory_path() / ("fmpc-keys-" + std::to_string(getpid()))).string();
   const std::string rogue = ks + "-rogue";
   fs::remove_all(ks);
@@ -697,19 +700,8 @@ TEST(Launch, SecureModeRefusesOutsidersAndFliesAsPlainMode) {
   // built-in configuration with --secure).
   DdsOptions builtin = o;
   builtin.keystore.clear();
-  // (A lease far longer than the pause below.)
-  builtin.lease_duration = 30.0;
   Launch l("secure", sc, {"--mode", "lockstep", "--secure", ks, "--dds-config", cyclone_config(builtin)}, /*partition=*/false);
   ASSERT_EQ(l.dds().domain, o.domain);
-  // The control must not depend on timing: once the world is up, pause it (SIGSTOP) until the
-  // commander has matched every agent's state writer (authentication included), so that the
-  // short lockstep run cannot end before the commander could have read it.
-  ASSERT_TRUE(poses[0]->wait_matched(1, 60.0)) << "the world not discovered by the commander";
-  const pid_t world_pid = child_running(l.process().pid(), "world");
-  ASSERT_GT(world_pid, 0);
-  ASSERT_EQ(::kill(world_pid, SIGSTOP), 0);
-  for (int i = 0; i < sc.size(); ++i) EXPECT_TRUE(states[i]->wait_matched(1, 60.0)) << "agent " << i << " not discovered";
-  ::kill(world_pid, SIGCONT);
   // The commander follows every pose topic to its end: each must end with the world's unregister
   // (the instance not alive: a sample without data, or the state of the last pose) after its last
   // pose, and no pose after it.
