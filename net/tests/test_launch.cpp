@@ -759,6 +759,29 @@ TEST(Launch, SecureModeRefusesOutsidersAndFliesAsPlainMode) {
   fs::remove_all(rogue);
 }
 
+// Exit codes: a run in which an agent died and was not restarted failed (exit 1) and says so;
+// its neighbours' lost links to the dead agent are expected and not reasons of their own.
+TEST(Launch, AnAgentKilledAndNotRestartedFailsTheRunWithThatReason) {
+  sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/gazebo_column.yaml"));
+  sc.noise.position_stddev = 0.0;
+  sc.duration = 4.0;
+  Launch l("killed", sc, {"--mode", "lockstep", "--kill", "1@0.5"});
+  const LaunchRun r = l.finish(90, 1);
+  ASSERT_TRUE(r.messages.is_object());
+  EXPECT_FALSE(r.messages["success"].get<bool>());
+  bool named = false;
+  for (const auto& p : r.messages["problems"]) {
+    const std::string why = p.get<std::string>();
+    // (At the launcher's clock when it struck: at or after 0.5 s.)
+    named = named || (why.rfind("agent 1 killed at t = ", 0) == 0 && why.find("and not restarted") != std::string::npos);
+    EXPECT_EQ(why.find("lost link"), std::string::npos) << why;
+  }
+  EXPECT_TRUE(named) << r.messages["problems"].dump();
+  int reported = 0;  // the lost links did happen
+  for (const auto& a : r.messages["agents"]) reported += static_cast<int>(a["lost_links"].size());
+  EXPECT_GT(reported, 0);
+}
+
 TEST(Launch, ChildrenDieWithTheLauncherEvenOnSigkill) {
   sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/gazebo_column.yaml"));
   sc.duration = 600.0;
