@@ -1,6 +1,6 @@
 # formation-mpc: distributed model-predictive formation control of quadcopter swarms.
 # Components, dependencies pointing one way:
-#   qp (dense QP solver) <- mpc (controller of one quadcopter) <- sim, net, dyn <- apps
+#   qp (dense QP solver) <- mpc (controller of one quadcopter) <- sim, net, dyn <- view (replay page) <- apps
 # testing/ holds support for the tests of every component (heap allocation counting).
 cmake_minimum_required(VERSION 3.25)
 project(formation_mpc VERSION 0.1.0 LANGUAGES CXX)
@@ -10,6 +10,7 @@ option(FMPC_BUILD_BENCHMARKS "Build the benchmark programs" ON)
 option(FMPC_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (on in CI)" OFF)
 option(FMPC_WITH_DDS "Build the Cyclone DDS runtime (net/)" ON)
 option(FMPC_WITH_MUJOCO "Build the MuJoCo rigid-body vehicles (dyn/)" ON)
+option(FMPC_WITH_VIEWER "Build the browser replay (view/, fmpc view; needs node and viewer/node_modules)" ON)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -47,7 +48,7 @@ function(fmpc_add_gtest name)
 endfunction()
 
 # Components in dependency order; a folder that does not exist yet is skipped.
-foreach(component testing qp mpc dyn sim net apps bench)
+foreach(component testing qp mpc dyn sim net view apps bench)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
   endif()

@@ -5,6 +5,7 @@
 #include <fmpc/sim/experiment.hpp>
 #include <fmpc/sim/metrics.hpp>
 #include <fmpc/sim/paths.hpp>
+#include <fmpc/sim/predicted.hpp>
 #include <fmpc/sim/qp_dump.hpp>
 #include <fmpc/sim/render.hpp>
 #include <fmpc/sim/scenario.hpp>
@@ -85,7 +86,7 @@ std::string one_positional(const ArgParser& p, const char* what) {
 }  // namespace
 
 int cmd_run(const Args& args) {
-  const ArgParser p(args, {"--out", "--seed", "--threads", "--log-every", "--dump-qp"}, {"--plot", "--render"});
+  const ArgParser p(args, {"--out", "--seed", "--threads", "--log-every", "--dump-qp"}, {"--plot", "--render", "--view"});
   const std::string file = one_positional(p, "SCENARIO file");
   sim::Scenario sc = sim::load_scenario(file);  // throws ScenarioError (exit 2) before anything is written
   if (p.value("--seed")) {
@@ -105,13 +106,20 @@ int cmd_run(const Args& args) {
     dump = std::make_unique<sim::QpDump>(*f);
     opt.qp_sink = dump.get();
   }
+  // The controllers' predicted positions, streamed to predicted.f32 as the run goes (fmpc view).
+  sim::PredictedWriter plans(out + "/predicted.f32", sc.size(), sc.controller.prediction_horizon, sc.dt);
+  opt.plan_sink = &plans;
   sim::Simulator simulator(sc, opt);
-  const sim::Trajectory& tr = simulator.run();
+  while (simulator.step()) plans.record(simulator.trajectory());
+  plans.record(simulator.trajectory());
+  const sim::Trajectory& tr = simulator.trajectory();
   if (dump) dump->flush();
   const sim::Summary s = sim::summarize(sc, tr);
   sim::write_run(out, sc, tr, s);
+  plans.finish();
   simulator.plant().write_outputs(out);  // rigid bodies: vehicles.csv (attitude, rotor thrusts)
   print_summary(sc, s, out);
+  if (p.flag("--view")) write_view(out, out + "/replay.html", "auto");
   if (dump) std::printf("qps        %ld written to %s\n", dump->count(), p.value("--dump-qp")->c_str());
   if (p.flag("--render")) {  // headless MuJoCo pictures: snapshots.png, video.mp4 (sim/src/render.cpp)
     for (const auto& f : sim::render_run(out, sc, tr, simulator.plant())) std::printf("render     %s\n", f.c_str());

@@ -11,9 +11,10 @@ namespace {
 
 constexpr const char* kUsage =
     "usage: fmpc <command> [arguments]\n"
-    "  run SCENARIO [--out DIR] [--seed N] [--plot]   fly a scenario, write trajectory.csv and summary.json\n"
+    "  run SCENARIO [--out DIR] [--plot] [--view]     fly a scenario, write trajectory.csv and summary.json\n"
     "  validate SCENARIO                              check a scenario file\n"
     "  plot DIR                                       figures of a finished run\n"
+    "  view DIR [--out FILE]                          the run as a 3-D replay in one HTML file\n"
     "  experiment NAME [--runs N] [--jobs J] [--out DIR]   the paper's experiments (table1, horizon, reference)\n"
     "  bench step|qp|swarm|dds ...                    benchmarks\n"
     "  agent SCENARIO --id I                          one quadcopter's controller as a DDS process\n"
@@ -25,6 +26,7 @@ int dispatch(const std::string& command, const fmpc::app::Args& rest) {
   if (command == "run") return cmd_run(rest);
   if (command == "validate") return cmd_validate(rest);
   if (command == "plot") return cmd_plot(rest);
+  if (command == "view") return cmd_view(rest);
   if (command == "experiment") return cmd_experiment(rest);
   if (command == "agent") return cmd_agent(rest);
   if (command == "world") return cmd_world(rest);

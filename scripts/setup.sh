@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
-# Installs every system dependency of formation-mpc from Debian 12's packages. Idempotent:
-# runs apt-get only for what is missing, and 'apt-get update' only when something is.
+# Installs every system dependency of formation-mpc from Debian 12's packages, and the browser
+# viewer's npm packages (viewer/package-lock.json) with `npm ci`. Idempotent: runs apt-get only
+# for what is missing, 'apt-get update' only when something is, and npm ci only when
+# viewer/node_modules does not match the lock file.
 set -euo pipefail
 packages=(
   build-essential cmake ninja-build pkg-config git
@@ -9,7 +11,11 @@ packages=(
   cyclonedds-dev cyclonedds-tools
   libmujoco-dev libqhull-dev libegl-dev libgl-dev ffmpeg
   python3 python3-matplotlib python3-numpy python3-yaml
+  chromium chromium-driver
 )
+# Node.js for the viewer (view/ bundles viewer/ at build time; its tests drive Chromium with
+# playwright-core, which needs node >= 20): Debian's nodejs and npm unless a node is installed.
+command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
@@ -23,4 +29,20 @@ if ((${#missing[@]})); then
   "${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}" >/dev/null
 else
   echo "setup: all system dependencies present"
+fi
+
+# The viewer's npm packages (three.js, esbuild, playwright-core), exactly as locked. node_modules
+# keeps a copy of the lock npm installed from: equal means nothing to do. Never downloads a browser.
+viewer="$(cd "$(dirname "$0")/.." && pwd)/viewer"
+if ! cmp -s "$viewer/package-lock.json" "$viewer/node_modules/.package-lock.json.installed"; then
+  echo "setup: npm ci in viewer/"
+  (cd "$viewer" && npm ci --no-audit --no-fund --loglevel=error)
+  cp "$viewer/package-lock.json" "$viewer/node_modules/.package-lock.json.installed"
+else
+  echo "setup: viewer/node_modules matches package-lock.json"
+fi
+node_major=$(node -p 'process.versions.node.split(".")[0]')
+if ((node_major < 20)); then
+  echo "setup: node $(node --version) is too old for the viewer's tests (playwright-core needs >= 20)" >&2
+  exit 1
 fi

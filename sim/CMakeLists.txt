@@ -1,7 +1,7 @@
 # sim/: scenario files, the swarm simulator, run metrics and outputs. Uses mpc/ (and dyn/ later).
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
-add_library(fmpc_sim src/yaml_read.cpp src/scenario.cpp src/plant.cpp src/simulator.cpp src/metrics.cpp src/paths.cpp src/experiment.cpp src/swarm.cpp src/qp_dump.cpp)
+add_library(fmpc_sim src/yaml_read.cpp src/scenario.cpp src/plant.cpp src/simulator.cpp src/metrics.cpp src/paths.cpp src/experiment.cpp src/swarm.cpp src/qp_dump.cpp src/predicted.cpp)
 target_compile_definitions(fmpc_sim PRIVATE FMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_library(fmpc::sim ALIAS fmpc_sim)
 target_include_directories(fmpc_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

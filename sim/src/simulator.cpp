@@ -1,4 +1,5 @@
 #include <fmpc/sim/simulator.hpp>
+#include <fmpc/sim/predicted.hpp>
 
 #include "grid.hpp"
 
@@ -265,6 +266,7 @@ struct Simulator::Impl {
     commands[i] = u;
     statuses[i] = st;
     solve_us[i] += static_cast<float>(out.solve_us);
+    if (opt.plan_sink) opt.plan_sink->on_predicted(i, k, out.predicted);
     const int len = static_cast<int>(std::min<size_t>(out.plan.size(), static_cast<size_t>(hu)));
     plan_len[1 - cur][i] = len;
     std::copy_n(out.plan.begin(), len, plans[1 - cur].begin() + static_cast<std::ptrdiff_t>(i) * hu);

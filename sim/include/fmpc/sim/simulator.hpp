@@ -20,6 +20,8 @@
 
 namespace fmpc::sim {
 
+class PlanSink;  // predicted.hpp
+
 struct SimulatorOptions {
   int threads = 1;         //!< worker threads for phase 1 (1 = the calling thread only)
   bool record = true;      //!< keep a Trajectory
@@ -30,6 +32,8 @@ struct SimulatorOptions {
   std::function<void(int agent, const StepInput& input)> observer;
   //! Receives every QP the controllers form (fmpc run --dump-qp); not owned; null = none.
   QpSink* qp_sink = nullptr;
+  //! Receives every controller's predicted positions (fmpc run: predicted.f32); not owned; null = none.
+  PlanSink* plan_sink = nullptr;
 };
 
 class Simulator {

@@ -1,0 +1,166 @@
+// The replay page in Chromium (headless, software WebGL), on run folders the CTest fixture made
+// with `fmpc run --view` (view/tests/CMakeLists.txt): FMPC_RUNS/{column,mujoco}/replay.html.
+// Screenshots go to FMPC_ARTEFACTS. Run alone: ctest --preset ci -L browser
+import { test, before, after } from 'node:test';
+import assert from 'node:assert/strict';
+import fs from 'node:fs';
+import path from 'node:path';
+import { launch, openReplay, readTrajectory, decodePng, artefact, env } from './lib.mjs';
+
+const RUNS = env('FMPC_RUNS');
+let browser;
+before(async () => { browser = await launch(); });
+after(async () => { await browser?.close(); });
+
+const replay = (run) => path.join(RUNS, run, 'replay.html');
+
+// A seeded choice of records to compare beside the first, middle and last.
+function records(count, extra, seed) {
+  let s = seed >>> 0;
+  const pick = [0, count >> 1, count - 1];
+  for (let k = 0; k < extra; ++k) {
+    s = (Math.imul(s, 1664525) + 1013904223) >>> 0;
+    pick.push(s % count);
+  }
+  return [...new Set(pick)];
+}
+
+const RUN_NAMES = (process.env.FMPC_REPLAY_RUNS || 'column mujoco').split(' ').filter(Boolean);
+
+for (const run of RUN_NAMES) {
+  test(`${run}: opens from file:// without console errors or network, positions equal trajectory.csv to 1e-6`, async () => {
+    const { context, page, problems } = await openReplay(browser, replay(run));
+    try {
+      const tr = readTrajectory(path.join(RUNS, run, 'trajectory.csv'));
+      const info = await page.evaluate(() => ({ steps: fmpcReplay.steps, agents: fmpcReplay.agents }));
+      assert.equal(info.steps, tr.steps.length);
+      assert.equal(info.agents, tr.n);
+      const seed = 16;
+      console.log(`# records compared (seed ${seed}):`, records(tr.steps.length, 6, seed).join(' '));
+      for (const k of records(tr.steps.length, 6, seed)) {
+        const got = await page.evaluate((k) => { fmpcReplay.setStep(k); return { p: fmpcReplay.positions(), t: fmpcReplay.time, s: fmpcReplay.step }; }, k);
+        assert.equal(got.s, k);
+        assert.ok(Math.abs(got.t - tr.times[k]) < 1e-9, `time at record ${k}: ${got.t} vs ${tr.times[k]}`);
+        assert.equal(got.p.length, tr.n);
+        for (let i = 0; i < tr.n; ++i)
+          for (let a = 0; a < 3; ++a)
+            assert.ok(Math.abs(got.p[i][a] - tr.positions[k][i][a]) <= 1e-6,
+                      `record ${k} quadcopter ${i} axis ${a}: page ${got.p[i][a]}, trajectory.csv ${tr.positions[k][i][a]}`);
+      }
+      assert.deepEqual(problems, []);
+    } finally {
+      await context.close();
+    }
+  });
+}
+
+//! Mean absolute RGB difference of two images over the (2r+1)^2 window at (x, y).
+function windowDiff(a, b, x, y, r) {
+  let sum = 0, count = 0;
+  for (let yy = Math.max(0, Math.round(y) - r); yy <= Math.min(a.height - 1, Math.round(y) + r); ++yy)
+    for (let xx = Math.max(0, Math.round(x) - r); xx <= Math.min(a.width - 1, Math.round(x) + r); ++xx) {
+      const o = 4 * (yy * a.width + xx);
+      sum += Math.abs(a.rgba[o] - b.rgba[o]) + Math.abs(a.rgba[o + 1] - b.rgba[o + 1]) + Math.abs(a.rgba[o + 2] - b.rgba[o + 2]);
+      ++count;
+    }
+  return count ? sum / count : 0;
+}
+
+//! Fraction of pixels farther than 24 (sum of RGB differences) from the corner pixel (the background).
+function nonBackground(img) {
+  const bg = [img.rgba[0], img.rgba[1], img.rgba[2]];
+  let count = 0;
+  for (let k = 0; k < img.width * img.height; ++k) {
+    const o = 4 * k;
+    if (Math.abs(img.rgba[o] - bg[0]) + Math.abs(img.rgba[o + 1] - bg[1]) + Math.abs(img.rgba[o + 2] - bg[2]) > 24) ++count;
+  }
+  return count / (img.width * img.height);
+}
+
+for (const [run, a, b] of RUN_NAMES.map((r) => [r, 0, 20])) {
+  test(`${run}: screenshots at records ${a} and ${b} are not blank and differ where the quadcopters moved`, async () => {
+    const { context, page, problems } = await openReplay(browser, replay(run));
+    try {
+      // Only the canvas region free of the overlays (title, panel, bar) is compared.
+      const covered = await page.evaluate(() => ['hud', 'panel', 'bar'].map((id) => {
+        const r = document.getElementById(id).getBoundingClientRect();
+        return [r.left - 8, r.top - 8, r.right + 8, r.bottom + 8];
+      }));
+      const free = ([x, y]) => x > 8 && y > 8 && x < 1272 && y < 712 && !covered.some(([l, t, r, bt]) => x >= l && x <= r && y >= t && y <= bt);
+      const shot = async (k) => {
+        const where = await page.evaluate((k) => { fmpcReplay.setStep(k); return fmpcReplay.screenPositions(); }, k);
+        const png = await page.screenshot({ path: artefact(`${run}_record${k}.png`) });
+        return { img: decodePng(png), where };
+      };
+      const A = await shot(a), B = await shot(b);
+      for (const S of [A, B]) assert.ok(nonBackground(S.img) > 0.01, `screenshot is (nearly) blank: ${nonBackground(S.img)}`);
+      let moved = 0, seen = 0;
+      for (let i = 0; i < A.where.length; ++i) {
+        const pa = A.where[i], pb = B.where[i];
+        if (Math.hypot(pa[0] - pb[0], pa[1] - pb[1]) < 24 || !free(pa) || !free(pb)) continue;
+        ++moved;
+        // The quadcopter left pa and arrived at pb: both places look different in the other shot.
+        const da = windowDiff(A.img, B.img, pa[0], pa[1], 3), db = windowDiff(A.img, B.img, pb[0], pb[1], 3);
+        if (da > 30 && db > 30) ++seen;
+        else console.log(`# quadcopter ${i}: difference ${da.toFixed(1)} at its record-${a} place, ${db.toFixed(1)} at its record-${b} place`);
+      }
+      console.log(`# ${run}: ${seen} of ${moved} quadcopters that moved >= 24 px show as moved`);
+      assert.ok(moved >= 2, `only ${moved} quadcopters moved visibly between records ${a} and ${b}`);
+      assert.ok(seen >= Math.ceil(0.75 * moved), `${seen} of ${moved} moved quadcopters show in the screenshots`);
+      assert.deepEqual(problems, []);
+    } finally {
+      await context.close();
+    }
+  });
+}
+
+test('column: the controls change the shown step', async () => {
+  const { context, page, problems } = await openReplay(browser, replay('column'));
+  try {
+    const step = () => page.evaluate(() => fmpcReplay.step);
+    await page.evaluate(() => fmpcReplay.setStep(0));
+    await page.click('#forward');
+    assert.equal(await step(), 1);
+    await page.keyboard.press('ArrowRight');
+    assert.equal(await step(), 2);
+    await page.keyboard.press('Shift+ArrowRight');
+    assert.equal(await step(), 12);
+    await page.click('#back');
+    assert.equal(await step(), 11);
+    await page.keyboard.press('ArrowLeft');
+    assert.equal(await step(), 10);
+    await page.fill('#slider', '40');
+    assert.equal(await step(), 40);
+    await page.keyboard.press('End');
+    const steps = await page.evaluate(() => fmpcReplay.steps);
+    assert.equal(await step(), steps - 1);
+    await page.click('#first');
+    assert.equal(await step(), 0);
+    // The panel seeks: a click at its middle shows the middle of the run.
+    const box = await page.locator('#panel').boundingBox();
+    await page.mouse.click(box.x + 34 + (box.width - 42) / 2, box.y + box.height / 2);
+    const mid = await step();
+    assert.ok(Math.abs(mid - (steps - 1) / 2) <= 2, `panel click at the middle showed record ${mid} of ${steps}`);
+    // Play (space) moves time forward at 8x; space again stops it.
+    await page.selectOption('#speed', '8');
+    await page.keyboard.press('Space');
+    assert.equal(await page.evaluate(() => fmpcReplay.playing), true);
+    await page.waitForFunction((m) => fmpcReplay.step >= m + 5, mid, { timeout: 20000 });
+    await page.keyboard.press('Space');
+    assert.equal(await page.evaluate(() => fmpcReplay.playing), false);
+    const stopped = await step();
+    await page.click('#play');
+    await page.waitForFunction((m) => fmpcReplay.step > m, stopped, { timeout: 20000 });
+    await page.click('#play');
+    // Toggles and follow do not disturb the step.
+    const here = await step();
+    for (const id of ['#trails', '#plans', '#zones', '#links']) await page.click(id);
+    await page.selectOption('#follow', '2');
+    await page.click('#reset');
+    assert.equal(await step(), here);
+    await page.screenshot({ path: artefact('column_controls.png') });
+    assert.deepEqual(problems, []);
+  } finally {
+    await context.close();
+  }
+});
