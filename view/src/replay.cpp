@@ -215,7 +215,7 @@ std::string replay_html(const RunData& run, const ReplayOptions& options, Replay
   meta["max_distance"] = c.connectivity.max_distance;
   meta["plane"] = sc.planar() ? "xy" : "xyz";
   meta["connectivity"] = c.connectivity.constraints != ConstraintMode::kNone;
-  meta["velocity_limit"] = c.velocity_limit;
+  meta["velocity_limit"] = std::max(c.velocity_max.maxCoeff(), -c.velocity_min.minCoeff());  // [m/s] largest bound
   meta["dynamics"] = sc.dynamics.model;
   meta["horizon"] = c.prediction_horizon;
   meta["trail_seconds"] = options.trail_seconds;

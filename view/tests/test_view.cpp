@@ -228,7 +228,7 @@ TEST(Metrics, MinimumDistanceAndLongestLinkEqualBruteForce) {
     const RecordMetrics m = record_metrics(run);
     ASSERT_EQ(m.min_distance.size(), 40u);
     for (int r = 0; r < run.records(); ++r) {
-      auto x = [&](int i) {
+      auto x = [&](int i) -> Eigen::Vector3d {
         const auto* p = &run.position_um[(static_cast<std::size_t>(r) * 3 + i) * 3];
         return Eigen::Vector3d(static_cast<double>(p[0]), static_cast<double>(p[1]), static_cast<double>(p[2])) * 1e-6;
       };

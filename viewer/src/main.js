@@ -8,7 +8,7 @@ import * as THREE from 'three';
 import { OrbitControls } from 'three/examples/jsm/controls/OrbitControls.js';
 import { decodeReplay } from './decode.js';
 import { Panel } from './panel.js';
-import { agentColour, quadcopterGeometry, instanced, lineBuffer, obstacles, workspaceBox, ground } from './scene.js';
+import { agentColour, quadcopterGeometry, SwarmMesh, ZonePoints, lineBuffer, obstacles, workspaceBox, ground } from './scene.js';
 
 const api = { ready: false, error: null, steps: 0, agents: 0 };
 window.fmpcReplay = api;
@@ -78,15 +78,24 @@ function start() {
     dirty = true;
   }
 
-  // Quadcopters: one instanced mesh; safety zones: another (discs in x-y, spheres in 3-D).
+  // Quadcopters: one mesh of n copies; safety zones: another (discs in x-y, spheres in 3-D).
   const colours = Array.from({ length: n }, (_, i) => agentColour(i, n));
   const span = Math.min(0.5, Math.max(0.1, 0.6 * D));
-  const quads = instanced(quadcopterGeometry(span), new THREE.MeshLambertMaterial({ vertexColors: true, side: THREE.DoubleSide }), n);
-  colours.forEach((c, i) => quads.setColorAt(i, c));
-  scene.add(quads);
-  const zoneGeometry = planar ? new THREE.CircleGeometry(D / 2, 28) : new THREE.IcosahedronGeometry(D / 2, 2);
-  const zones = instanced(zoneGeometry, new THREE.MeshBasicMaterial({ transparent: true, opacity: planar ? 0.22 : 0.14, depthWrite: false, side: THREE.DoubleSide }), n);
+  const quads = new SwarmMesh(quadcopterGeometry(span, big), new THREE.MeshLambertMaterial({ vertexColors: true, side: THREE.DoubleSide }), n);
+  colours.forEach((c, i) => quads.setColour(i, c));
+  scene.add(quads.mesh);
+  // Big swarms: zones as round sprites (one point each; software WebGL pays per primitive).
+  let zoneMesh;
+  if (big) {
+    zoneMesh = new ZonePoints(n, D, camera.fov, planar ? 0.22 : 0.14);
+  } else {
+    const zoneGeometry = planar ? new THREE.CircleGeometry(D / 2, 28) : new THREE.IcosahedronGeometry(D / 2, 2);
+    zoneGeometry.deleteAttribute('normal');
+    zoneMesh = new SwarmMesh(zoneGeometry, new THREE.MeshBasicMaterial({ vertexColors: true, transparent: true, opacity: planar ? 0.22 : 0.14, depthWrite: false, side: THREE.DoubleSide }), n);
+  }
+  const zones = zoneMesh.mesh;
   scene.add(zones);
+  const zoneState = new Int8Array(n).fill(-1);  // colour shown: 0 clear, 1 closer than D
   const zoneOk = new THREE.Color(0x5b8def), zoneBad = new THREE.Color(0xff1a1a);
 
   // Links, trails and plans: one line buffer each.
@@ -132,8 +141,8 @@ function start() {
   let r = 0, a = 0, playTime = time[0], playing = false, speed = 1, dirty = true, lastRecord = -1, follow = -1;
   const current = new Float32Array(n * 3);  // shown positions [m]
   const colliding = new Uint8Array(n);
-  const m4 = new THREE.Matrix4(), q = new THREE.Quaternion(), q2 = new THREE.Quaternion(), qt = new THREE.Quaternion();
-  const v3 = new THREE.Vector3(), one = new THREE.Vector3(1, 1, 1), axis = new THREE.Vector3(), zAxis = new THREE.Vector3(0, 0, 1);
+  const q = new THREE.Quaternion(), q2 = new THREE.Quaternion(), qt = new THREE.Quaternion();
+  const v3 = new THREE.Vector3(), axis = new THREE.Vector3(), zAxis = new THREE.Vector3(0, 0, 1);
 
   function recordAt(t) {
     let lo_ = 0, hi_ = R - 1;
@@ -189,16 +198,19 @@ function start() {
       scene.add(trails);
     }
     const pos = trails.geometry.attributes.position.array, col = trails.geometry.attributes.color.array;
+    // At most about 12 000 segments in all (software WebGL pays per segment): a big swarm's
+    // trails join every stride-th record, ending at the shown one.
+    const stride = Math.max(1, Math.ceil((n * W) / 12000));
     const first = Math.max(0, r - W);
     let s = 0;
     const c = new THREE.Color();
     for (let i = 0; i < n; ++i) {
-      for (let k = first; k < r; ++k) {
-        const o = s * 6;
+      for (let k1 = r; k1 > first; k1 -= stride) {
+        const k0 = Math.max(first, k1 - stride), o = s * 6;
         for (let e = 0; e < 2; ++e) {
-          const src = ((k + e) * n + i) * 3;
+          const k = e ? k1 : k0, src = (k * n + i) * 3;
           pos[o + 3 * e] = X[src]; pos[o + 3 * e + 1] = X[src + 1]; pos[o + 3 * e + 2] = X[src + 2];
-          c.copy(background).lerp(colours[i], 0.15 + 0.85 * (1 - (r - (k + e)) / W));
+          c.copy(background).lerp(colours[i], 0.15 + 0.85 * (1 - (r - k) / W));
           col[o + 3 * e] = c.r; col[o + 3 * e + 1] = c.g; col[o + 3 * e + 2] = c.b;
         }
         ++s;
@@ -236,8 +248,11 @@ function start() {
 
   function onRecordChange() {
     updateColliding();
-    for (let i = 0; i < n; ++i) zones.setColorAt(i, colliding[i] ? zoneBad : zoneOk);
-    zones.instanceColor.needsUpdate = true;
+    for (let i = 0; i < n; ++i)
+      if (zoneState[i] !== colliding[i]) {
+        zoneMesh.setColour(i, colliding[i] ? zoneBad : zoneOk);
+        zoneState[i] = colliding[i];
+      }
     if (trails.visible) rebuildTrails();
     if (plans.visible) rebuildPlans();
     const k = meta.step[r];
@@ -279,13 +294,11 @@ function start() {
           q.premultiply(qt);
         }
       }
-      m4.compose(v3, q, one);
-      quads.setMatrixAt(i, m4);
-      m4.makeTranslation(v3.x, v3.y, v3.z);
-      zones.setMatrixAt(i, m4);
+      quads.place(i, v3.x, v3.y, v3.z, q);
+      if (zones.visible) zoneMesh.place(i, v3.x, v3.y, v3.z, null);
     }
-    quads.instanceMatrix.needsUpdate = true;
-    zones.instanceMatrix.needsUpdate = true;
+    quads.commit();
+    if (zones.visible) zoneMesh.commit();
     if (links.visible) {
       const g = links.geometry, pos = g.attributes.position.array, col = g.attributes.color.array;
       const c = new THREE.Color();
@@ -333,11 +346,22 @@ function start() {
     dirty = true;
   }
 
+  const cost = { place: 0, render: 0, count: 0 };  // [ms] of the page's own work per frame
+  let panelRecord = -1;
   function draw() {
+    const t0 = performance.now();
     place();
     controls.update();
+    const t1 = performance.now();
     renderer.render(scene, camera);
-    panel.draw(time[r] + (playing && r + 1 < R ? a * (time[r + 1] - time[r]) : 0));
+    if (panelRecord !== r) {  // the cursor moves with the record: a 2-D canvas redrawn ~10 times a second at 1x
+      panel.draw(time[r]);
+      panelRecord = r;
+    }
+    const t2 = performance.now();
+    cost.place += t1 - t0;
+    cost.render += t2 - t1;
+    ++cost.count;
     stamps[frames % stamps.length] = performance.now();
     ++frames;
     dirty = false;
@@ -364,7 +388,7 @@ function start() {
     if (on) playTime = time[r] + a * (r + 1 < R ? time[r + 1] - time[r] : 0);
     else a = 0;
     lastNow = null;
-    $('play').innerHTML = on ? '&#x23F8;' : '&#x25B6;';
+    $('play').innerHTML = on ? '&#x275A;&#x275A;' : '&#x25B6;';
     dirty = true;
   }
 
@@ -419,6 +443,7 @@ function start() {
     camera.aspect = w / h;
     camera.updateProjectionMatrix();
     panel.resize();
+    panelRecord = -1;
     dirty = true;
   }
 
@@ -449,7 +474,7 @@ function start() {
   $('plans').disabled = !data.plans;
   $('plans').parentElement.title = data.plans ? 'predicted positions of each step (Hp)' : `plans: ${meta.plans_note}`;
   $('plans').addEventListener('change', () => { plans.visible = $('plans').checked; if (plans.visible) rebuildPlans(); dirty = true; });
-  $('zones').addEventListener('change', () => { zones.visible = $('zones').checked; dirty = true; });
+  $('zones').addEventListener('change', () => { zones.visible = $('zones').checked; dirty = true; });  // placed again by the next draw
   $('links').disabled = !(meta.connectivity && edges.length > 0);
   $('links').checked = links.visible;
   $('links').addEventListener('change', () => { links.visible = $('links').checked; dirty = true; });
@@ -490,6 +515,7 @@ function start() {
     positions: () => Array.from({ length: n }, (_, i) => [X[(r * n + i) * 3], X[(r * n + i) * 3 + 1], X[(r * n + i) * 3 + 2]]),
     fps,
     frames: () => frames,
+    frameCost: () => ({ place_ms: cost.place / Math.max(1, cost.count), render_ms: cost.render / Math.max(1, cost.count), frames: cost.count }),
     play: () => setPlaying(true),
     pause: () => setPlaying(false),
     setSpeed,

@@ -17,16 +17,31 @@ function paint(geometry, colour) {
   const rgb = new Float32Array(count * 3);
   for (let k = 0; k < count; ++k) rgb.set([c.r, c.g, c.b], 3 * k);
   geometry.setAttribute('color', new THREE.BufferAttribute(rgb, 3));
-  return geometry.index ? geometry.toNonIndexed() : geometry;
+  return geometry;
 }
 
 //! The quadcopter model, `span` metres from rotor tip to rotor tip, x forward, z up: a body, two
 //! crossed arms, four rotor discs (the two front ones light), as one geometry with vertex colours
 //! (multiplied by each instance's colour).
-export function quadcopterGeometry(span) {
+//! `low`: the same shape flat, with square rotors: 14 triangles instead of 76, for big
+//! swarms: software WebGL's cost grows with the vertices drawn, and a quadcopter of a
+//! 1000-swarm is a few pixels wide.
+export function quadcopterGeometry(span, low = false) {
   const arm = span / 2 - span * 0.14;   // centre to rotor axis
   const rotor = span * 0.14;           // rotor radius
   const parts = [];
+  if (low) {
+    parts.push(paint(new THREE.PlaneGeometry(span * 0.22, span * 0.16).translate(0, 0, span * 0.035), 0xffffff));
+    for (const angle of [Math.PI / 4, -Math.PI / 4]) parts.push(paint(new THREE.PlaneGeometry(2 * arm, span * 0.05).rotateZ(angle), 0x555555));
+    for (let k = 0; k < 4; ++k) {
+      const angle = Math.PI / 4 + (k * Math.PI) / 2;
+      const disc = new THREE.PlaneGeometry(1.6 * rotor, 1.6 * rotor).rotateZ(Math.PI / 4).translate(arm * Math.cos(angle), arm * Math.sin(angle), span * 0.03);
+      parts.push(paint(disc, Math.cos(angle) > 0 ? 0xeeeeee : 0x333333));
+    }
+    const g = mergeGeometries(parts.map((p) => { p.deleteAttribute('uv'); return p; }));
+    g.computeBoundingSphere();
+    return g;
+  }
   const body = new THREE.BoxGeometry(span * 0.22, span * 0.16, span * 0.08);
   parts.push(paint(body, 0xffffff));
   for (const angle of [Math.PI / 4, -Math.PI / 4]) {
@@ -46,13 +61,112 @@ export function quadcopterGeometry(span) {
   return g;
 }
 
-//! n instances of `geometry` with per-instance colours; matrices are written every frame.
-export function instanced(geometry, material, n) {
-  const mesh = new THREE.InstancedMesh(geometry, material, n);
-  mesh.instanceMatrix.setUsage(THREE.DynamicDrawUsage);
-  mesh.frustumCulled = false;  // the instances move: no bounding sphere to trust
-  for (let i = 0; i < n; ++i) mesh.setColorAt(i, new THREE.Color(1, 1, 1));
-  return mesh;
+//! n copies of one small geometry in a single mesh (one draw call), each copy placed by a
+//! position and a rotation written every frame. The copies are transformed here on the CPU
+//! rather than by InstancedMesh: with software WebGL (SwiftShader) an instanced draw costs about
+//! as much per instance as a small draw call (measured: 1000 instanced low-poly quadcopters drew
+//! at half the frame rate of the same triangles in one buffer), while transforming 1000 x 44
+//! vertices in JavaScript takes well under a millisecond.
+export class SwarmMesh {
+  constructor(geometry, material, n) {
+    const g = geometry.index ? geometry : geometry.setIndex([...Array(geometry.attributes.position.count).keys()]);
+    this.n = n;
+    this.V = g.attributes.position.count;
+    this.basePos = g.attributes.position.array;
+    this.baseNormal = g.attributes.normal ? g.attributes.normal.array : null;
+    this.baseColour = g.attributes.color ? g.attributes.color.array : null;
+    const index = g.index.array, I = index.length;
+    const big = new THREE.BufferGeometry();
+    const idx = new (n * this.V > 65535 ? Uint32Array : Uint16Array)(n * I);
+    for (let i = 0; i < n; ++i) for (let k = 0; k < I; ++k) idx[i * I + k] = index[k] + i * this.V;
+    big.setIndex(new THREE.BufferAttribute(idx, 1));
+    this.pos = new THREE.BufferAttribute(new Float32Array(n * this.V * 3), 3).setUsage(THREE.DynamicDrawUsage);
+    big.setAttribute('position', this.pos);
+    if (this.baseNormal) {
+      this.normal = new THREE.BufferAttribute(new Float32Array(n * this.V * 3), 3).setUsage(THREE.DynamicDrawUsage);
+      big.setAttribute('normal', this.normal);
+    }
+    this.colour = new THREE.BufferAttribute(new Float32Array(n * this.V * 3).fill(1), 3).setUsage(THREE.DynamicDrawUsage);
+    big.setAttribute('color', this.colour);
+    this.mesh = new THREE.Mesh(big, material);
+    this.mesh.frustumCulled = false;  // the copies move: no bounding sphere to trust
+  }
+  //! Copy i's colour: the geometry's vertex colours times `c`.
+  setColour(i, c) {
+    const a = this.colour.array, b = this.baseColour;
+    for (let v = 0; v < this.V; ++v) {
+      const o = (i * this.V + v) * 3;
+      a[o] = (b ? b[3 * v] : 1) * c.r;
+      a[o + 1] = (b ? b[3 * v + 1] : 1) * c.g;
+      a[o + 2] = (b ? b[3 * v + 2] : 1) * c.b;
+    }
+    this.colour.needsUpdate = true;
+  }
+  //! Places copy i at (x, y, z) rotated by the unit quaternion q (null: not rotated).
+  place(i, x, y, z, q) {
+    const P = this.pos.array, B = this.basePos, V = this.V;
+    if (!q) {
+      for (let v = 0; v < V; ++v) {
+        const o = (i * V + v) * 3;
+        P[o] = B[3 * v] + x; P[o + 1] = B[3 * v + 1] + y; P[o + 2] = B[3 * v + 2] + z;
+      }
+      if (this.normal) this.normal.array.set(this.baseNormal, i * V * 3);
+      return;
+    }
+    // The rotation matrix of q, applied to every vertex and normal.
+    const { x: qx, y: qy, z: qz, w: qw } = q;
+    const xx = qx * qx, yy = qy * qy, zz = qz * qz, xy = qx * qy, xz = qx * qz, yz = qy * qz, wx = qw * qx, wy = qw * qy, wz = qw * qz;
+    const m00 = 1 - 2 * (yy + zz), m01 = 2 * (xy - wz), m02 = 2 * (xz + wy);
+    const m10 = 2 * (xy + wz), m11 = 1 - 2 * (xx + zz), m12 = 2 * (yz - wx);
+    const m20 = 2 * (xz - wy), m21 = 2 * (yz + wx), m22 = 1 - 2 * (xx + yy);
+    const N = this.normal ? this.normal.array : null, BN = this.baseNormal;
+    for (let v = 0; v < V; ++v) {
+      const o = (i * V + v) * 3, bx = B[3 * v], by = B[3 * v + 1], bz = B[3 * v + 2];
+      P[o] = m00 * bx + m01 * by + m02 * bz + x;
+      P[o + 1] = m10 * bx + m11 * by + m12 * bz + y;
+      P[o + 2] = m20 * bx + m21 * by + m22 * bz + z;
+      if (N) {
+        const nx = BN[3 * v], ny = BN[3 * v + 1], nz = BN[3 * v + 2];
+        N[o] = m00 * nx + m01 * ny + m02 * nz;
+        N[o + 1] = m10 * nx + m11 * ny + m12 * nz;
+        N[o + 2] = m20 * nx + m21 * ny + m22 * nz;
+      }
+    }
+  }
+  //! After the frame's place() calls.
+  commit() {
+    this.pos.needsUpdate = true;
+    if (this.normal) this.normal.needsUpdate = true;
+  }
+}
+
+//! Safety zones of a big swarm as round sprites of world diameter `diameter` facing the camera:
+//! one point each instead of a polygon each (the same interface as SwarmMesh). `fov` [deg] of
+//! the perspective camera, which PointsMaterial's size attenuation leaves out.
+export class ZonePoints {
+  constructor(n, diameter, fov, opacity) {
+    this.pos = new THREE.BufferAttribute(new Float32Array(n * 3), 3).setUsage(THREE.DynamicDrawUsage);
+    this.colour = new THREE.BufferAttribute(new Float32Array(n * 3).fill(1), 3).setUsage(THREE.DynamicDrawUsage);
+    const geometry = new THREE.BufferGeometry();
+    geometry.setAttribute('position', this.pos);
+    geometry.setAttribute('color', this.colour);
+    const size = diameter / Math.tan((fov * Math.PI) / 360);
+    const material = new THREE.PointsMaterial({ size, vertexColors: true, transparent: true, opacity, depthWrite: false });
+    // A disc with a stronger rim, cut out of the square point in the shader: no texture to sample
+    // (software WebGL pays dearly for texture lookups in 1000 sprites).
+    material.onBeforeCompile = (shader) => {
+      shader.fragmentShader = shader.fragmentShader.replace('#include <alphatest_fragment>',
+        'float rr = length(gl_PointCoord * 2.0 - 1.0);\n if (rr > 1.0) discard;\n diffuseColor.a *= rr > 0.82 ? 2.6 : 1.0;\n#include <alphatest_fragment>');
+    };
+    this.mesh = new THREE.Points(geometry, material);
+    this.mesh.frustumCulled = false;
+  }
+  setColour(i, c) {
+    this.colour.array.set([c.r, c.g, c.b], 3 * i);
+    this.colour.needsUpdate = true;
+  }
+  place(i, x, y, z) { this.pos.array.set([x, y, z], 3 * i); }
+  commit() { this.pos.needsUpdate = true; }
 }
 
 //! A LineSegments of up to `segments` segments with vertex colours, for buffers rewritten in place.
