@@ -198,9 +198,9 @@ function start() {
       scene.add(trails);
     }
     const pos = trails.geometry.attributes.position.array, col = trails.geometry.attributes.color.array;
-    // At most about 12 000 segments in all (software WebGL pays per segment): a big swarm's
-    // trails join every stride-th record, ending at the shown one.
-    const stride = Math.max(1, Math.ceil((n * W) / 12000));
+    // At most about 8000 segments in all (software WebGL pays per segment: 12 000 cost 8 ms of
+    // CPU a frame): a big swarm's trails join every stride-th record, ending at the shown one.
+    const stride = Math.max(1, Math.ceil((n * W) / 8000));
     const first = Math.max(0, r - W);
     let s = 0;
     const c = new THREE.Color();

@@ -189,7 +189,7 @@ export function lineBuffer(segments, opacity = 1) {
 export function obstacles(list, D, top) {
   const group = new THREE.Group();
   const solid = new THREE.MeshLambertMaterial({ color: 0x8a8f98 });
-  const zone = new THREE.MeshBasicMaterial({ color: 0xd04040, transparent: true, opacity: 0.12, depthWrite: false });
+  const zone = new THREE.MeshBasicMaterial({ color: 0xd04040, transparent: true, opacity: 0.08, depthWrite: false, side: THREE.DoubleSide });
   const edge = new THREE.LineBasicMaterial({ color: 0xd04040, transparent: true, opacity: 0.5 });
   const add = (geometry, material, at) => {
     const m = new THREE.Mesh(geometry, material);
@@ -203,7 +203,15 @@ export function obstacles(list, D, top) {
       const at = new THREE.Vector3(o.center[0], o.center[1], h / 2);
       add(new THREE.CylinderGeometry(o.radius, o.radius, h, 24).rotateX(Math.PI / 2), solid, at);
       add(new THREE.CylinderGeometry(o.radius + D, o.radius + D, h, 32, 1, true).rotateX(Math.PI / 2), zone, at);
-      const ring = new THREE.EdgesGeometry(new THREE.CylinderGeometry(o.radius + D, o.radius + D, h, 32, 1, true).rotateX(Math.PI / 2));
+      // The zone's outline: a circle at the ground and at the top.
+      const v = [];
+      for (const z of [-h / 2, h / 2])
+        for (let k = 0; k < 48; ++k) {
+          const a0 = (k / 48) * 2 * Math.PI, a1 = ((k + 1) / 48) * 2 * Math.PI, rr = o.radius + D;
+          v.push(rr * Math.cos(a0), rr * Math.sin(a0), z, rr * Math.cos(a1), rr * Math.sin(a1), z);
+        }
+      const ring = new THREE.BufferGeometry();
+      ring.setAttribute('position', new THREE.Float32BufferAttribute(v, 3));
       const l = new THREE.LineSegments(ring, edge);
       l.position.copy(at);
       group.add(l);
@@ -270,7 +278,7 @@ export function ground(lo, hi) {
   const axes = new THREE.AxesHelper(cell);
   axes.position.z = 0.002;
   group.add(axes);
-  const h = cell * 0.22;
+  const h = cell * 0.14;
   for (let x = x0; x <= x1 + 1e-9; x += cell) {
     const s = textSprite(`${+x.toFixed(2)}`, h, '#667');
     s.position.set(x, y0 - h, 0);

@@ -148,10 +148,13 @@ test('column: the controls change the shown step', async () => {
     await page.waitForFunction((m) => fmpcReplay.step >= m + 5, mid, { timeout: 20000 });
     await page.keyboard.press('Space');
     assert.equal(await page.evaluate(() => fmpcReplay.playing), false);
-    const stopped = await step();
+    // The play button, at 1x from the middle (far from the end, where playing stops).
+    await page.selectOption('#speed', '1');
+    await page.evaluate((m) => fmpcReplay.setStep(m), mid);
     await page.click('#play');
-    await page.waitForFunction((m) => fmpcReplay.step > m, stopped, { timeout: 20000 });
+    await page.waitForFunction((m) => fmpcReplay.step > m, mid, { timeout: 20000 });
     await page.click('#play');
+    assert.equal(await page.evaluate(() => fmpcReplay.playing), false);
     // Toggles and follow do not disturb the step.
     const here = await step();
     for (const id of ['#trails', '#plans', '#zones', '#links']) await page.click(id);
