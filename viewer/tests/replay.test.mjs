@@ -13,40 +13,39 @@ before(async () => { browser = await launch(); });
 after(async () => { await browser?.close(); });
 
 const replay = (run) => path.join(RUNS, run, 'replay.html');
-
-// A seeded choice of records to compare beside the first, middle and last.
-function records(count, extra, seed) {
-  let s = seed >>> 0;
-  const pick = [0, count >> 1, count - 1];
-  for (let k = 0; k < extra; ++k) {
-    s = (Math.imul(s, 1664525) + 1013904223) >>> 0;
-    pick.push(s % count);
-  }
-  return [...new Set(pick)];
-}
-
 const RUN_NAMES = (process.env.FMPC_REPLAY_RUNS || 'column mujoco').split(' ').filter(Boolean);
 
+
 for (const run of RUN_NAMES) {
-  test(`${run}: opens from file:// without console errors or network, positions equal trajectory.csv to 1e-6`, async () => {
+  test(`${run}: opens from file:// without console errors or network, positions equal trajectory.csv to 1e-6 at every step`, async () => {
     const { context, page, problems } = await openReplay(browser, replay(run));
     try {
       const tr = readTrajectory(path.join(RUNS, run, 'trajectory.csv'));
       const info = await page.evaluate(() => ({ steps: fmpcReplay.steps, agents: fmpcReplay.agents }));
       assert.equal(info.steps, tr.steps.length);
       assert.equal(info.agents, tr.n);
-      const seed = 16;
-      console.log(`# records compared (seed ${seed}):`, records(tr.steps.length, 6, seed).join(' '));
-      for (const k of records(tr.steps.length, 6, seed)) {
-        const got = await page.evaluate((k) => { fmpcReplay.setStep(k); return { p: fmpcReplay.positions(), t: fmpcReplay.time, s: fmpcReplay.step }; }, k);
-        assert.equal(got.s, k);
-        assert.ok(Math.abs(got.t - tr.times[k]) < 1e-9, `time at record ${k}: ${got.t} vs ${tr.times[k]}`);
-        assert.equal(got.p.length, tr.n);
+      // Every record, through the page's own handle (setStep draws each one).
+      const got = await page.evaluate(() => {
+        const out = [];
+        for (let k = 0; k < fmpcReplay.steps; ++k) {
+          fmpcReplay.setStep(k);
+          out.push({ p: fmpcReplay.positions(), t: fmpcReplay.time, s: fmpcReplay.step });
+        }
+        return out;
+      });
+      let worst = 0;
+      for (let k = 0; k < tr.steps.length; ++k) {
+        assert.equal(got[k].s, k);
+        assert.ok(Math.abs(got[k].t - tr.times[k]) < 1e-9, `time at record ${k}: ${got[k].t} vs ${tr.times[k]}`);
+        assert.equal(got[k].p.length, tr.n);
         for (let i = 0; i < tr.n; ++i)
-          for (let a = 0; a < 3; ++a)
-            assert.ok(Math.abs(got.p[i][a] - tr.positions[k][i][a]) <= 1e-6,
-                      `record ${k} quadcopter ${i} axis ${a}: page ${got.p[i][a]}, trajectory.csv ${tr.positions[k][i][a]}`);
+          for (let a = 0; a < 3; ++a) {
+            const d = Math.abs(got[k].p[i][a] - tr.positions[k][i][a]);
+            worst = Math.max(worst, d);
+            assert.ok(d <= 1e-6, `record ${k} quadcopter ${i} axis ${a}: page ${got[k].p[i][a]}, trajectory.csv ${tr.positions[k][i][a]}`);
+          }
       }
+      console.log(`# ${run}: ${tr.steps.length} records x ${tr.n} quadcopters, largest difference ${worst} m`);
       assert.deepEqual(problems, []);
     } finally {
       await context.close();
@@ -66,15 +65,19 @@ function windowDiff(a, b, x, y, r) {
   return count ? sum / count : 0;
 }
 
-//! Fraction of pixels farther than 24 (sum of RGB differences) from the corner pixel (the background).
-function nonBackground(img) {
-  const bg = [img.rgba[0], img.rgba[1], img.rgba[2]];
-  let count = 0;
-  for (let k = 0; k < img.width * img.height; ++k) {
-    const o = 4 * k;
-    if (Math.abs(img.rgba[o] - bg[0]) + Math.abs(img.rgba[o + 1] - bg[1]) + Math.abs(img.rgba[o + 2] - bg[2]) > 24) ++count;
-  }
-  return count / (img.width * img.height);
+//! Fraction of the pixels where `free(x, y)` (the 3-D view, not the overlays) that are farther
+//! than 24 (sum of RGB differences) from the background colour of the page.
+function nonBackground(img, free) {
+  const bg = [0xf4, 0xf5, 0xf7];
+  let count = 0, all = 0;
+  for (let y = 0; y < img.height; y += 2)
+    for (let x = 0; x < img.width; x += 2) {
+      if (!free([x, y])) continue;
+      const o = 4 * (y * img.width + x);
+      ++all;
+      if (Math.abs(img.rgba[o] - bg[0]) + Math.abs(img.rgba[o + 1] - bg[1]) + Math.abs(img.rgba[o + 2] - bg[2]) > 24) ++count;
+    }
+  return count / Math.max(1, all);
 }
 
 for (const [run, a, b] of RUN_NAMES.map((r) => [r, 0, 20])) {
@@ -93,7 +96,11 @@ for (const [run, a, b] of RUN_NAMES.map((r) => [r, 0, 20])) {
         return { img: decodePng(png), where };
       };
       const A = await shot(a), B = await shot(b);
-      for (const S of [A, B]) assert.ok(nonBackground(S.img) > 0.01, `screenshot is (nearly) blank: ${nonBackground(S.img)}`);
+      for (const S of [A, B]) {
+        const f = nonBackground(S.img, free);
+        console.log(`# ${run}: ${(100 * f).toFixed(1)} % of the 3-D view's pixels are not background`);
+        assert.ok(f > 0.01, `the 3-D view is (nearly) blank: ${(100 * f).toFixed(2)} % of its pixels off the background`);
+      }
       let moved = 0, seen = 0;
       for (let i = 0; i < A.where.length; ++i) {
         const pa = A.where[i], pb = B.where[i];
