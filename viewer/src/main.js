@@ -230,7 +230,7 @@ function start() {
     const c = new THREE.Color();
     let s = 0;
     for (let i = 0; i < n; ++i) {
-      c.copy(colours[i]).lerp(background, 0.35);
+      c.copy(colours[i]).lerp(background, 0.6);
       let px = X[(r * n + i) * 3], py = X[(r * n + i) * 3 + 1], pz = X[(r * n + i) * 3 + 2];
       for (let h = 0; h < H; ++h) {
         const src = ((p * n + i) * H + h) * 3, o = s * 6;
