@@ -198,9 +198,9 @@ function start() {
       scene.add(trails);
     }
     const pos = trails.geometry.attributes.position.array, col = trails.geometry.attributes.color.array;
-    // At most about 8000 segments in all (software WebGL pays per segment: 12 000 cost 8 ms of
+    // At most about 6000 segments in all (software WebGL pays per segment: 12 000 cost 8 ms of
     // CPU a frame): a big swarm's trails join every stride-th record, ending at the shown one.
-    const stride = Math.max(1, Math.ceil((n * W) / 8000));
+    const stride = Math.max(1, Math.ceil((n * W) / 6000));
     const first = Math.max(0, r - W);
     let s = 0;
     const c = new THREE.Color();
@@ -515,7 +515,8 @@ function start() {
     positions: () => Array.from({ length: n }, (_, i) => [X[(r * n + i) * 3], X[(r * n + i) * 3 + 1], X[(r * n + i) * 3 + 2]]),
     fps,
     frames: () => frames,
-    frameCost: () => ({ place_ms: cost.place / Math.max(1, cost.count), render_ms: cost.render / Math.max(1, cost.count), frames: cost.count }),
+    frameCost: () => ({ place_ms: cost.place / Math.max(1, cost.count), render_ms: cost.render / Math.max(1, cost.count), frames: cost.count,
+                        draw_calls: renderer.info.render.calls, triangles: renderer.info.render.triangles, lines: renderer.info.render.lines, points: renderer.info.render.points }),
     play: () => setPlaying(true),
     pause: () => setPlaying(false),
     setSpeed,

@@ -244,22 +244,50 @@ export function workspaceBox(ws) {
   return l;
 }
 
-function textSprite(text, height, colour = '#333') {
+//! Text labels as one mesh over one texture (software WebGL pays ~0.2 ms a frame per textured
+//! draw: 18 sprites cost 3 ms). Each label {text, at: [x, y, z], height [m], colour, upright}
+//! lies on the ground (readable from above), or stands in the x-z plane when upright.
+export function labels(list) {
+  const px = 40, pad = 6, rowH = px + 2 * pad, width = 1024;
   const canvas = document.createElement('canvas');
-  const ctx = canvas.getContext('2d');
-  const px = 48;
-  ctx.font = `${px}px sans-serif`;
-  canvas.width = Math.ceil(ctx.measureText(text).width) + 8;
-  canvas.height = px + 12;
-  ctx.font = `${px}px sans-serif`;
-  ctx.fillStyle = colour;
-  ctx.textBaseline = 'middle';
-  ctx.fillText(text, 4, canvas.height / 2);
-  const tex = new THREE.CanvasTexture(canvas);
-  tex.colorSpace = THREE.SRGBColorSpace;
-  const s = new THREE.Sprite(new THREE.SpriteMaterial({ map: tex, depthWrite: false, transparent: true }));
-  s.scale.set((height * canvas.width) / canvas.height, height, 1);
-  return s;
+  const g = canvas.getContext('2d');
+  g.font = `${px}px sans-serif`;
+  let x = 0, y = 0;
+  const placed = list.map((l) => {
+    const w = Math.ceil(g.measureText(l.text).width) + 2 * pad;
+    if (x + w > width) { x = 0; y += rowH; }
+    const p = { ...l, u: x, v: y, w };
+    x += w;
+    return p;
+  });
+  canvas.width = width;
+  canvas.height = y + rowH;
+  g.font = `${px}px sans-serif`;
+  g.textBaseline = 'middle';
+  for (const p of placed) {
+    g.fillStyle = p.colour || '#667';
+    g.fillText(p.text, p.u + pad, p.v + rowH / 2);
+  }
+  const pos = [], uv = [], index = [];
+  for (const p of placed) {
+    const hw = (p.height * p.w) / rowH / 2, hh = p.height / 2, [cx, cy, cz] = p.at;
+    const u0 = p.u / width, u1 = (p.u + p.w) / width, v0 = 1 - (p.v + rowH) / canvas.height, v1 = 1 - p.v / canvas.height;
+    const base = pos.length / 3;
+    const corners = p.upright
+      ? [[cx - hw, cy, cz - hh], [cx + hw, cy, cz - hh], [cx + hw, cy, cz + hh], [cx - hw, cy, cz + hh]]
+      : [[cx - hw, cy - hh, cz], [cx + hw, cy - hh, cz], [cx + hw, cy + hh, cz], [cx - hw, cy + hh, cz]];
+    for (const c of corners) pos.push(...c);
+    uv.push(u0, v0, u1, v0, u1, v1, u0, v1);
+    index.push(base, base + 1, base + 2, base, base + 2, base + 3);
+  }
+  const geometry = new THREE.BufferGeometry();
+  geometry.setAttribute('position', new THREE.Float32BufferAttribute(pos, 3));
+  geometry.setAttribute('uv', new THREE.Float32BufferAttribute(uv, 2));
+  geometry.setIndex(index);
+  const map = new THREE.CanvasTexture(canvas);
+  map.colorSpace = THREE.SRGBColorSpace;
+  map.anisotropy = 4;
+  return new THREE.Mesh(geometry, new THREE.MeshBasicMaterial({ map, transparent: true, depthWrite: false, side: THREE.DoubleSide }));
 }
 
 //! The ground grid (z = 0) over [lo, hi] in x-y, with metre labels along x and y and the axes.
@@ -278,22 +306,13 @@ export function ground(lo, hi) {
   const axes = new THREE.AxesHelper(cell);
   axes.position.z = 0.002;
   group.add(axes);
-  const h = cell * 0.14;
-  for (let x = x0; x <= x1 + 1e-9; x += cell) {
-    const s = textSprite(`${+x.toFixed(2)}`, h, '#667');
-    s.position.set(x, y0 - h, 0);
-    group.add(s);
-  }
-  for (let y = y0; y <= y1 + 1e-9; y += cell) {
-    const s = textSprite(`${+y.toFixed(2)}`, h, '#667');
-    s.position.set(x0 - 1.6 * h, y, 0);
-    group.add(s);
-  }
-  for (const [name, at, colour] of [['x', [cell * 1.15, 0, 0], '#c33'], ['y', [0, cell * 1.15, 0], '#393'], ['z', [0, 0, cell * 1.15], '#33c']]) {
-    const s = textSprite(name, h * 1.3, colour);
-    s.position.set(...at);
-    group.add(s);
-  }
+  const h = cell * 0.16, list = [];
+  for (let x = x0; x <= x1 + 1e-9; x += cell) list.push({ text: `${+x.toFixed(2)}`, at: [x, y0 - 0.8 * h, 0.003], height: h });
+  for (let y = y0; y <= y1 + 1e-9; y += cell) list.push({ text: `${+y.toFixed(2)}`, at: [x0 - 1.4 * h, y, 0.003], height: h });
+  list.push({ text: 'x [m]', at: [cell * 1.35, 0, 0.003], height: 1.3 * h, colour: '#c33' });
+  list.push({ text: 'y', at: [0, cell * 1.2, 0.003], height: 1.3 * h, colour: '#393' });
+  list.push({ text: 'z', at: [0, 0, cell * 1.2], height: 1.3 * h, colour: '#33c', upright: true });
+  group.add(labels(list));
   group.userData.cell = cell;
   return group;
 }
