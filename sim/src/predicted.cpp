@@ -90,7 +90,7 @@ void PredictedWriter::finish() {
   std::filesystem::rename(path_ + ".tmp", path_);
 }
 
-PredictedPlans read_predicted(const std::string& path) {
+PredictedPlans read_predicted(const std::string& path, bool header_only) {
   std::ifstream f(path, std::ios::binary);
   if (!f) throw std::runtime_error(path + ": cannot read");
   Header h{};
@@ -107,6 +107,7 @@ PredictedPlans read_predicted(const std::string& path) {
   p.horizon = h.horizon;
   p.dt = h.dt;
   p.step.resize(static_cast<size_t>(h.records));
+  if (header_only) return p;
   p.xyz.resize(static_cast<size_t>(h.records) * h.agents * h.horizon * 3);
   const size_t block = static_cast<size_t>(h.agents) * h.horizon * 3;
   for (int r = 0; r < h.records; ++r) {

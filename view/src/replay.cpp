@@ -253,10 +253,12 @@ std::string replay_html(const RunData& run, const ReplayOptions& options, Replay
     blobs["attitude"]["encoding"] = "i16-quaternion-wxyz";
   }
   ReplayReport rep;
-  if (run.plans.records() == 0) {
-    rep.plans_note = "no predicted.f32 in the run folder";
-  } else if (options.plans == "none") {
+  if (options.plans == "none") {
     rep.plans_note = "left out (--plans none)";
+  } else if (!run.plans_note.empty()) {
+    rep.plans_note = run.plans_note;
+  } else if (run.plans.xyz.empty()) {
+    rep.plans_note = "no predicted.f32 in the run folder";
   } else {
     std::vector<int> plan_records;
     const auto bytes = encode_plans(run, plan_records);
@@ -291,7 +293,7 @@ std::string replay_html(const RunData& run, const ReplayOptions& options, Replay
 }
 
 ReplayReport write_replay(const std::string& dir, const std::string& out, const ReplayOptions& options) {
-  const RunData run = read_run(dir);
+  const RunData run = read_run(dir, options);
   ReplayReport rep;
   const std::string page = replay_html(run, options, &rep);
   sim::write_file_atomic(out, page);

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <charconv>
+#include <cstdio>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -184,7 +185,7 @@ void read_vehicles(RunData& run, const std::string& path) {
 
 }  // namespace
 
-RunData read_run(const std::string& dir) {
+RunData read_run(const std::string& dir, const ReplayOptions& options) {
   namespace fs = std::filesystem;
   if (!fs::is_directory(dir)) throw std::invalid_argument(dir + ": not a folder");
   const std::string traj = dir + "/trajectory.csv", scen = dir + "/scenario.yaml";
@@ -197,9 +198,18 @@ RunData read_run(const std::string& dir) {
   read_trajectory(run, traj);
   if (fs::exists(dir + "/summary.json")) run.summary_json = slurp(dir + "/summary.json");
   if (fs::exists(dir + "/vehicles.csv")) read_vehicles(run, dir + "/vehicles.csv");
-  if (fs::exists(dir + "/predicted.f32")) {
+  if (fs::exists(dir + "/predicted.f32") && options.plans != "none") {
     try {
-      run.plans = sim::read_predicted(dir + "/predicted.f32");
+      run.plans = sim::read_predicted(dir + "/predicted.f32", true);
+      // Each value takes one varint byte at least, and base64 adds a third.
+      const double least_mb = 4.0 / 3.0 * static_cast<double>(run.plans.records()) * run.plans.agents * run.plans.horizon * 3 / 1e6;
+      if (options.plans == "all" || least_mb <= options.plan_budget_mb) run.plans = sim::read_predicted(dir + "/predicted.f32");
+      else {
+        char note[160];
+        std::snprintf(note, sizeof note, "left out: at least %.1f MB encoded, more than %.1f MB (--plans all includes them)", least_mb,
+                      options.plan_budget_mb);
+        run.plans_note = note;
+      }
     } catch (const std::runtime_error& e) {
       throw std::invalid_argument(e.what());
     }

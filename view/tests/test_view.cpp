@@ -312,6 +312,15 @@ TEST(Page, PayloadDecodesToTheTrajectoryAndTheTemplateIsFilled) {
   EXPECT_NE(rep.plans_note.find("more than 0 MB"), std::string::npos) << rep.plans_note;
   none.plans = "sometimes";
   EXPECT_THROW(replay_html(run, none), std::invalid_argument);
+  // Plans that cannot fit the budget are not even read (one byte a value at least).
+  ReplayOptions tiny;
+  tiny.plan_budget_mb = 1e-3;
+  const RunData lean = read_run(f.dir.string(), tiny);
+  EXPECT_TRUE(lean.plans.xyz.empty());
+  EXPECT_NE(lean.plans_note.find("at least 0.0 MB encoded, more than 0.0 MB"), std::string::npos) << lean.plans_note;
+  replay_html(lean, tiny, &rep);
+  EXPECT_FALSE(rep.plans_included);
+  EXPECT_EQ(rep.plans_note, lean.plans_note);
 }
 
 TEST(Predicted, UnfinishedWriterLeavesNoFile) {

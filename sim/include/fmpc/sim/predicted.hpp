@@ -70,6 +70,8 @@ struct PredictedPlans {
   std::vector<float> xyz;           //!< (records x n x Hp x 3) [m]
   int records() const { return static_cast<int>(step.size()); }
 };
-PredictedPlans read_predicted(const std::string& path);
+//! header_only: agents, horizon, dt and the record count (in `step`'s size, values 0) without the
+//! plans themselves.
+PredictedPlans read_predicted(const std::string& path, bool header_only = false);
 
 }  // namespace fmpc::sim

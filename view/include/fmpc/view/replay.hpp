@@ -26,13 +26,10 @@ struct RunData {
   std::vector<std::int64_t> position_um;  //!< (records x n x 3) x_i(k) [um]
   std::vector<std::uint8_t> status;    //!< (records x n) 0 optimal, 1 relaxed, 2 fallback, 3 uncontrolled
   std::vector<float> attitude;         //!< (records x n x 4) unit quaternion w, x, y, z; empty without vehicles.csv
-  sim::PredictedPlans plans;           //!< predicted.f32; records() == 0 without it
+  sim::PredictedPlans plans;           //!< predicted.f32; xyz empty without it (or when not read)
+  std::string plans_note;              //!< why the plans were not read, if they were not
   int records() const { return static_cast<int>(step.size()); }
 };
-
-//! Reads DIR/trajectory.csv and DIR/scenario.yaml (required), summary.json, vehicles.csv and
-//! predicted.f32 (when present). Throws std::invalid_argument "FILE:LINE: problem" on bad input.
-RunData read_run(const std::string& dir);
 
 struct ReplayOptions {
   //! Predicted plans in the page: "auto" (when they encode to at most plan_budget_mb), "all", "none".
@@ -41,6 +38,12 @@ struct ReplayOptions {
   //! Trail length shown at first [s] (the page has a control for it).
   double trail_seconds = 5.0;
 };
+
+//! Reads DIR/trajectory.csv and DIR/scenario.yaml (required), summary.json, vehicles.csv and
+//! predicted.f32 (when present; not read when `options` would leave the plans out whatever they
+//! hold: --plans none, or at least one byte a value already over the budget). Throws
+//! std::invalid_argument "FILE:LINE: problem" on bad input.
+RunData read_run(const std::string& dir, const ReplayOptions& options = {});
 
 //! What replay_html put in, for the command's message.
 struct ReplayReport {
