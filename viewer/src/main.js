@@ -229,10 +229,13 @@ function start() {
     const pos = g.attributes.position.array, col = g.attributes.color.array, P = data.plans.xyz;
     const c = new THREE.Color();
     let s = 0;
+    // At most about 4000 segments (as the trails): a big swarm's plans join every stride-th
+    // predicted position, always ending at the last one (x(k + Hp | k)).
+    const stride = Math.max(1, Math.ceil((n * H) / 4000));
     for (let i = 0; i < n; ++i) {
       c.copy(colours[i]).lerp(background, 0.6);
       let px = X[(r * n + i) * 3], py = X[(r * n + i) * 3 + 1], pz = X[(r * n + i) * 3 + 2];
-      for (let h = 0; h < H; ++h) {
+      for (let h = Math.min(H - 1, stride - 1); h < H; h = h + stride > H - 1 && h < H - 1 ? H - 1 : h + stride) {
         const src = ((p * n + i) * H + h) * 3, o = s * 6;
         pos[o] = px; pos[o + 1] = py; pos[o + 2] = pz;
         px = P[src]; py = P[src + 1]; pz = P[src + 2];

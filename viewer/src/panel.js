@@ -11,7 +11,7 @@ export class Panel {
     ].filter((s) => s.values.some((v) => Number.isFinite(v)));
     this.lines = [{ name: 'D', value: D, colour: '#d02020' }];
     if (connectivity && this.series.some((s) => s.name === 'longest link')) this.lines.push({ name: 'E', value: E, colour: '#e07b00' });
-    this.pad = { l: 34, r: 8, t: 16, b: 18 };
+    this.pad = { l: 34, r: 14, t: 16, b: 18 };
     this.base = document.createElement('canvas');
     let top = 0;
     for (const s of this.series) for (const v of s.values) if (Number.isFinite(v)) top = Math.max(top, v);

@@ -162,6 +162,11 @@ test('column: the controls change the shown step', async () => {
     await page.waitForFunction((m) => fmpcReplay.step > m, mid, { timeout: 20000 });
     await page.click('#play');
     assert.equal(await page.evaluate(() => fmpcReplay.playing), false);
+    // Hovering a quadcopter names it.
+    const sp = await page.evaluate(() => fmpcReplay.screenPositions());
+    await page.mouse.move(sp[2][0] + 2, sp[2][1] + 1);
+    await page.waitForFunction(() => document.getElementById('tip').style.display === 'block', null, { timeout: 10000 });
+    assert.match(await page.textContent('#tip'), /^quadcopter 2\b/);
     // Toggles and follow do not disturb the step.
     const here = await step();
     for (const id of ['#trails', '#plans', '#zones', '#links']) await page.click(id);
