@@ -12,6 +12,7 @@
 #include <fmpc/net/topics.hpp>
 #include <fmpc/sim/metrics.hpp>
 #include <fmpc/sim/plant.hpp>
+#include <fmpc/sim/predicted.hpp>
 #include <fmpc/sim/simulator.hpp>
 
 #include <nlohmann/json.hpp>
@@ -215,6 +216,12 @@ class World {
       traj_.status.push_back(status_[i]);
       traj_.solve_us.push_back(solve_us_[i]);
     }
+    // predicted.f32 for the replay: the plan of each command that answers step k, from x(k).
+    for (int i = 0; i < n_ && predicted_; ++i)
+      if (have_cmd_[i] && cmd_[i].step == k)
+        predicted_->on_plan(i, static_cast<int>(k), x[i], static_cast<int>(std::clamp<long>(cmd_[i].plan_length, 0, kMaxHorizon)),
+                            [&](int s) { return from_dds(cmd_[i].plan[s]); });
+    if (predicted_) predicted_->record(traj_);
   }
 
   //! The simulator's stop rule (sim/simulator.cpp): converged and settled, when asked for.
@@ -315,6 +322,7 @@ class World {
         }
       sim::write_file_atomic(opt_.out + "/positions_exact.csv", exact);
       plant_->write_outputs(opt_.out);  // the rigid-body plant: vehicles.csv
+      if (predicted_) predicted_->finish();
     }
     nlohmann::json j;
     j["mode"] = to_string(opt_.mode);
@@ -353,6 +361,8 @@ class World {
   std::vector<sim::AgentStatus> status_;
   std::vector<float> solve_us_;
   sim::Trajectory traj_;
+  std::unique_ptr<sim::PredictedWriter> predicted_ = opt_.out.empty() ? nullptr
+      : std::make_unique<sim::PredictedWriter>(opt_.out + "/predicted.f32", n_, sc_.controller.prediction_horizon, dt_);
   AgentStateMsg state_out_{};
   dds_time_t epoch_ = 0;
   LatencyHistogram tick_late_;  //!< [us] realtime: wake-up lateness at each tick

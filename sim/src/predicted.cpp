@@ -30,7 +30,7 @@ static_assert(sizeof(Header) == kHeaderBytes);
 }  // namespace
 
 PredictedWriter::PredictedWriter(std::string path, int agents, int horizon, double dt)
-    : path_(std::move(path)), n_(agents), hp_(std::max(1, horizon)), dt_(static_cast<float>(dt)),
+    : path_(std::move(path)), n_(agents), hp_(std::max(1, horizon)), dt_(static_cast<float>(dt)), period_(dt),
       buffer_(static_cast<size_t>(n_) * hp_ * 3, 0.0f), step_of_(static_cast<size_t>(n_), -1) {}
 
 PredictedWriter::~PredictedWriter() {

@@ -323,6 +323,27 @@ TEST(Page, PayloadDecodesToTheTrajectoryAndTheTemplateIsFilled) {
   EXPECT_EQ(rep.plans_note, lean.plans_note);
 }
 
+TEST(Predicted, PlansIntegrateAsTheControllerPredicts) {
+  // Hu = 2 velocities, Hp = 4: the second is held (Eq. A.3), T = 0.5 s.
+  const fs::path dir = fs::temp_directory_path() / ("fmpc_view_plan_" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  sim::PredictedWriter w((dir / "predicted.f32").string(), 1, 4, 0.5);
+  const Eigen::Vector3d u[2] = {{1, 0, 0}, {0, 2, -1}};
+  w.on_plan(0, 0, Eigen::Vector3d(1, 1, 1), 2, [&](int s) { return u[s]; });
+  sim::Trajectory tr;
+  tr.agents = 1;
+  tr.step = {0};
+  tr.time = {0.0};
+  tr.position = {Eigen::Vector3d(1, 1, 1)};
+  w.record(tr);
+  w.finish();
+  const auto p = sim::read_predicted((dir / "predicted.f32").string());
+  const double expect[4][3] = {{1.5, 1, 1}, {1.5, 2, 0.5}, {1.5, 3, 0}, {1.5, 4, -0.5}};
+  for (int t = 0; t < 4; ++t)
+    for (int a = 0; a < 3; ++a) EXPECT_FLOAT_EQ(p.xyz[static_cast<std::size_t>(3 * t + a)], expect[t][a]) << t << " " << a;
+  fs::remove_all(dir);
+}
+
 TEST(Predicted, UnfinishedWriterLeavesNoFile) {
   const fs::path dir = fs::temp_directory_path() / ("fmpc_view_pred_" + std::to_string(::getpid()));
   fs::remove_all(dir);

@@ -44,6 +44,20 @@ class PredictedWriter final : public PlanSink {
   PredictedWriter& operator=(const PredictedWriter&) = delete;
 
   void on_predicted(int agent, int step, std::span<const Eigen::Vector3d> predicted) override;
+  //! For who has a plan and not the predictions (the DDS world): the plan U (Hu velocities
+  //! [m/s], the last held) integrated from x0 as the controller predicts, Eq. A.3:
+  //! x(k+t+1|k) = x0 + T sum_{s<=t} u_min(s, Hu-1). `velocity(s)` gives u_s for s < length.
+  template <class Velocity>
+  void on_plan(int agent, int step, const Eigen::Vector3d& x0, int length, Velocity velocity) {
+    if (agent < 0 || agent >= n_ || length <= 0) return;
+    Eigen::Vector3d x = x0;
+    float* out = buffer_.data() + static_cast<size_t>(agent) * hp_ * 3;
+    for (int t = 0; t < hp_; ++t) {
+      x += period_ * Eigen::Vector3d(velocity(t < length ? t : length - 1));
+      for (int a = 0; a < 3; ++a) out[3 * t + a] = static_cast<float>(x[a]);
+    }
+    step_of_[static_cast<size_t>(agent)] = step;
+  }
   //! After Simulator::step(): writes the plans of the trajectory's last record if it is a new one
   //! (so --log-every is followed). Throws std::runtime_error when the file cannot be written.
   void record(const Trajectory& trajectory);
@@ -54,7 +68,8 @@ class PredictedWriter final : public PlanSink {
  private:
   std::string path_;
   int n_, hp_;
-  float dt_;
+  float dt_;      //!< T [s] (the header's)
+  double period_;  //!< T [s]
   std::vector<float> buffer_;  //!< (n x Hp x 3) [m], the last step's plans
   std::vector<int> step_of_;   //!< (n) step whose plan buffer_ holds for quadcopter i (-1 none)
   int last_step_ = -1;         //!< last step written
