@@ -19,10 +19,16 @@ if(TARGET fmpc_dyn)
            COMMAND $<TARGET_FILE:fmpc> run ${PROJECT_SOURCE_DIR}/scenarios/gazebo_column_mujoco.yaml --out ${runs}/mujoco --view)
   list(APPEND fixtures viewer_fixture_mujoco)
 endif()
+if(TARGET fmpc_net)  # one DDS process per quadcopter, on loopback, in a partition of its own
+  list(APPEND replay_runs launch)
+  add_test(NAME viewer_fixture_launch
+           COMMAND /bin/sh -c "rm -rf '${runs}/launch' && '$<TARGET_FILE:fmpc>' launch '${PROJECT_SOURCE_DIR}/scenarios/gazebo_column.yaml' --out '${runs}/launch' --partition fmpc_viewer_fixture && '$<TARGET_FILE:fmpc>' view '${runs}/launch'")
+  list(APPEND fixtures viewer_fixture_launch)
+endif()
 # 1000 quadcopters, 80 steps (8 s of replay), two blocks swapping sides (viewer/tests/swarm_scenario.mjs).
 add_test(NAME viewer_fixture_swarm
          COMMAND /bin/sh -c "'${FMPC_NODE}' '${tests}/swarm_scenario.mjs' '${runs}/swarm.yaml' 1000 8 && '$<TARGET_FILE:fmpc>' run '${runs}/swarm.yaml' --out '${runs}/swarm' --threads 2 --view")
-foreach(f viewer_fixture_column viewer_fixture_mujoco viewer_fixture_swarm)
+foreach(f viewer_fixture_column viewer_fixture_mujoco viewer_fixture_launch viewer_fixture_swarm)
   if(TEST ${f})
     set_tests_properties(${f} PROPERTIES FIXTURES_SETUP ${f} LABELS "view;browser" TIMEOUT 300
                          ENVIRONMENT "FMPC_SOURCE_DIR=${PROJECT_SOURCE_DIR}")

@@ -1,7 +1,8 @@
 // The replay page (fmpc view): decodes the run embedded in the page, builds the scene, runs the
 // controls and the frame loop, and exposes window.fmpcReplay for tests and users' own tooling:
 //   ready, steps (records), agents, time [s] and step (record index) of the shown frame,
-//   setStep(k), positions() ([[x, y, z], ...] at the shown record, exactly trajectory.csv's values),
+//   setStep(k[, draw]) (drawn at once unless draw is false), positions() ([[x, y, z], ...] at the
+//   shown record, exactly trajectory.csv's values),
 //   fps() (frames drawn per second over the last two seconds), and beyond the issue's list:
 //   play(), pause(), playing, setSpeed(s), frames(), screenPositions(), stepNumbers, error.
 import * as THREE from 'three';
@@ -395,11 +396,11 @@ function start() {
     dirty = true;
   }
 
-  function setStep(k) {
+  function setStep(k, drawNow = true) {
     const kk = Math.max(0, Math.min(R - 1, Math.round(Number(k) || 0)));
     playTime = time[kk];
     show(kk, 0);
-    draw();  // synchronously: a screenshot right after setStep shows this step
+    if (drawNow) draw();  // synchronously: a screenshot right after setStep shows this step
   }
 
   function setSpeed(s) {

@@ -1,5 +1,6 @@
-// The replay page in Chromium (headless, software WebGL), on run folders the CTest fixture made
-// with `fmpc run --view` (view/tests/CMakeLists.txt): FMPC_RUNS/{column,mujoco}/replay.html.
+// The replay page in Chromium (headless, software WebGL), on run folders the CTest fixtures made
+// (view/tests/CMakeLists.txt): FMPC_RUNS/{column,mujoco,launch}/replay.html from `fmpc run
+// --view` (kinematic, rigid bodies) and `fmpc launch` + `fmpc view` (DDS), as FMPC_REPLAY_RUNS lists.
 // Screenshots go to FMPC_ARTEFACTS. Run alone: ctest --preset ci -L browser
 import { test, before, after } from 'node:test';
 import assert from 'node:assert/strict';
@@ -24,11 +25,12 @@ for (const run of RUN_NAMES) {
       const info = await page.evaluate(() => ({ steps: fmpcReplay.steps, agents: fmpcReplay.agents }));
       assert.equal(info.steps, tr.steps.length);
       assert.equal(info.agents, tr.n);
-      // Every record, through the page's own handle (setStep draws each one).
+      // Every record, through the page's own handle (drawing one in ten: the rest skip the
+      // synchronous draw, which is not what positions() reads, to keep the test short).
       const got = await page.evaluate(() => {
         const out = [];
         for (let k = 0; k < fmpcReplay.steps; ++k) {
-          fmpcReplay.setStep(k);
+          fmpcReplay.setStep(k, k % 10 === 0);
           out.push({ p: fmpcReplay.positions(), t: fmpcReplay.time, s: fmpcReplay.step });
         }
         return out;
@@ -80,7 +82,8 @@ function nonBackground(img, free) {
   return count / Math.max(1, all);
 }
 
-for (const [run, a, b] of RUN_NAMES.map((r) => [r, 0, 20])) {
+// The launch run draws as the column run does (same scenario, kinematic): its screenshots add nothing.
+for (const [run, a, b] of RUN_NAMES.filter((r) => r !== 'launch').map((r) => [r, 0, 20])) {
   test(`${run}: screenshots at records ${a} and ${b} are not blank and differ where the quadcopters moved`, async () => {
     const { context, page, problems } = await openReplay(browser, replay(run));
     try {
