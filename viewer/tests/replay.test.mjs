@@ -151,15 +151,19 @@ test('column: the controls change the shown step', async () => {
     await page.mouse.click(box.x + 34 + (box.width - 42) / 2, box.y + box.height / 2);
     const mid = await step();
     assert.ok(Math.abs(mid - (steps - 1) / 2) <= 2, `panel click at the middle showed record ${mid} of ${steps}`);
-    // Play (space) moves time forward at 8x; space again stops it.
+    // The speed shows in the clock line; at 8x the middle of this run is 1.25 s of wall time from
+    // its end, where playing stops, too close on a busy machine: space is tried at 1x.
     await page.selectOption('#speed', '8');
+    assert.match(await page.textContent('#clock'), / 8x$/);
+    await page.selectOption('#speed', '1');
+    assert.match(await page.textContent('#clock'), / 1x$/);
+    // Play (space) moves time forward; space again stops it.
     await page.keyboard.press('Space');
     assert.equal(await page.evaluate(() => fmpcReplay.playing), true);
-    await page.waitForFunction((m) => fmpcReplay.step >= m + 5, mid, { timeout: 20000 });
+    await page.waitForFunction((m) => fmpcReplay.step >= m + 3, mid, { timeout: 20000 });
     await page.keyboard.press('Space');
     assert.equal(await page.evaluate(() => fmpcReplay.playing), false);
-    // The play button, at 1x from the middle (far from the end, where playing stops).
-    await page.selectOption('#speed', '1');
+    // The play button, at 1x from the middle.
     await page.evaluate((m) => fmpcReplay.setStep(m), mid);
     await page.click('#play');
     await page.waitForFunction((m) => fmpcReplay.step > m, mid, { timeout: 20000 });
