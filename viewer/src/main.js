@@ -199,9 +199,9 @@ function start() {
       scene.add(trails);
     }
     const pos = trails.geometry.attributes.position.array, col = trails.geometry.attributes.color.array;
-    // At most about 6000 segments in all (software WebGL pays per segment: 12 000 cost 8 ms of
+    // At most about 4000 segments in all (software WebGL pays per segment: 12 000 cost 8 ms of
     // CPU a frame): a big swarm's trails join every stride-th record, ending at the shown one.
-    const stride = Math.max(1, Math.ceil((n * W) / 6000));
+    const stride = Math.max(1, Math.ceil((n * W) / 4000));
     const first = Math.max(0, r - W);
     let s = 0;
     const c = new THREE.Color();
@@ -230,9 +230,9 @@ function start() {
     const pos = g.attributes.position.array, col = g.attributes.color.array, P = data.plans.xyz;
     const c = new THREE.Color();
     let s = 0;
-    // At most about 4000 segments (as the trails): a big swarm's plans join every stride-th
+    // At most about 3000 segments (as the trails): a big swarm's plans join every stride-th
     // predicted position, always ending at the last one (x(k + Hp | k)).
-    const stride = Math.max(1, Math.ceil((n * H) / 4000));
+    const stride = Math.max(1, Math.ceil((n * H) / 3000));
     for (let i = 0; i < n; ++i) {
       c.copy(colours[i]).lerp(background, 0.6);
       let px = X[(r * n + i) * 3], py = X[(r * n + i) * 3 + 1], pz = X[(r * n + i) * 3 + 2];
