@@ -46,9 +46,9 @@ const char* to_string(Status status);
 struct Settings {
   int max_iterations = 0;        //!< active-set changes per solve; 0 means 5 * (n + m) + 10
   double tolerance = 1e-9;       //!< primal feasibility and dual-sign tolerance (relative to row scale)
-  // Guessed working sets (WorkingSet, working_set.hpp: the solver's warm start from
-  // set_warm_start() and the controller's remembered sets). Stricter than `tolerance`, so that an
-  // accepted guess is the dual method's optimum to rounding.
+  // Guessed working sets checked by qp::WorkingSet (working_set.hpp; the controller's remembered
+  // sets; the solver's own set_warm_start() check keeps 4 rounds at `tolerance`, docs/qp.md).
+  // Stricter than `tolerance`, so that an accepted guess is the dual method's optimum to rounding.
   int guess_rounds = 8;                  //!< primal-dual rounds before the guess is given up
   double guess_primal_tolerance = 1e-10; //!< rows and bounds, relative to 1 + |b| (rows: as the source scales them)
   double guess_dual_tolerance = 1e-9;    //!< multipliers, relative to 1 + max |y|

@@ -1,7 +1,8 @@
 // fmpc::qp working-set methods: the optimum of a QP from a guessed working set, checked as a
-// whole. Owns: the routine both the solver's warm start (Solver::set_warm_start) and the
-// controller's remembered active sets use, and the interface through which rows are given
-// implicitly. Uses: qp::dense (the factor's kernels). Used by: the solver, mpc.
+// whole, for a caller that holds the factor of H and its rows implicitly. Owns: the routine and
+// the interface through which rows are given (RowSource). Uses: qp::dense. Used by: mpc (the
+// controller's remembered active sets). The solver's own check of a set given to
+// Solver::set_warm_start eliminates fixed bounds instead (docs/qp.md says why it is separate).
 //
 //   minimise 1/2 x'Hx + f'x  subject to  lb <= x <= ub,  a_r'x <= b_r  (rows of a RowSource)
 //
