@@ -27,6 +27,7 @@
 #include <fmpc/qp/working_set.hpp>
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <limits>
@@ -321,7 +322,12 @@ struct Controller::Impl {
 
   // ---- rows (rows.cpp and the family files) ----
   void build_rows_and_soft(const StepInput& in, const Eigen::Vector3d& x0);
-  void add_plane_row(int t, int group, RowKind kind, const Eigen::Vector3d& a, double b);
+  void add_plane_row(int t, int group, RowKind kind, const Eigen::Vector3d& a, double b) {
+    if (n_rows >= static_cast<int>(rows.size())) return;
+    int sub = 0;
+    if (n_rows > 0 && rows[n_rows - 1].group == group && rows[n_rows - 1].t == t) sub = rows[n_rows - 1].sub + 1;
+    rows[n_rows++] = controller::StepRow{t, group, sub, kind, a, b};
+  }
   //! The pair terms of the family files: soft terms and hard rows of one other quadcopter, obstacle
   //! or link; they return whether a per-step soft term was accumulated (q, M).
   bool separation_pair(int i, const controller::Other& o, const StepInput& in);
@@ -357,7 +363,10 @@ struct Controller::Impl {
   void write_row(int r, RowKind kind, int index);
   //! Allowed violation of a row of `group` at a point: kRowTolerance, plus the group's slack in
   //! the relaxed QP.
-  double allowed(int group, bool relaxed) const;
+  double allowed(int group, bool relaxed) const {
+    if (!relaxed || slot_of_group[group] < 0) return controller::kRowTolerance;
+    return controller::kRowTolerance + std::max(0.0, xq(n + slot_of_group[group]));
+  }
   //! dry: select nothing, return 1 at the first row that would be selected (0 if none).
   int add_violated(const VecRef& Uv, bool relaxed, bool dry = false);
   int check_plane_rows(bool relaxed, bool dry);

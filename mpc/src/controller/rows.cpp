@@ -34,13 +34,6 @@ void Controller::Impl::build_rows_and_soft(const StepInput& in, const Eigen::Vec
   add_soft_hessians(any_per_step_soft);
 }
 
-void Controller::Impl::add_plane_row(int t, int group, RowKind kind, const Eigen::Vector3d& a, double b) {
-  if (n_rows >= static_cast<int>(rows.size())) return;
-  int sub = 0;
-  if (n_rows > 0 && rows[n_rows - 1].group == group && rows[n_rows - 1].t == t) sub = rows[n_rows - 1].sub + 1;
-  rows[n_rows++] = StepRow{t, group, sub, kind, a, b};
-}
-
 // ---- RowKind dispatch ----
 
 double Controller::Impl::row_value(RowKind kind, int index, const VecRef& Uv) const {
@@ -113,11 +106,6 @@ int Controller::Impl::select(RowKind kind, int index, int group) {
   write_row(m_sel, kind, index);
   ++m_sel;
   return 1;
-}
-
-double Controller::Impl::allowed(int group, bool relaxed) const {
-  if (!relaxed || slot_of_group[group] < 0) return kRowTolerance;
-  return kRowTolerance + std::max(0.0, xq(n + slot_of_group[group]));
 }
 
 // Every candidate row is checked at Uv (positions in X); violated ones join the solver's set.
