@@ -1,6 +1,9 @@
 // The subcommands of `fmpc`. Each takes the arguments after its own name and returns the exit
 // status: 0 the job ran (whatever its outcome), 2 invalid input (message on stderr, nothing
 // written), 1 internal error. Throwing std::invalid_argument also means 2 (main() prints it).
+// Exceptions: `fmpc launch` and `bench dds` return 1 also when the run failed (the reasons
+// printed), `fmpc agent` and `world` 1 when their peers were not discovered (docs/dds.md,
+// "Exit codes").
 #pragma once
 
 #include <string>
@@ -20,6 +23,10 @@ int cmd_bench_step(const Args& args);  // fmpc bench step [--json FILE]         
 int cmd_agent(const Args& args);       // fmpc agent SCENARIO --id I                              (cmd_net.cpp)
 int cmd_world(const Args& args);       // fmpc world SCENARIO                                     (cmd_net.cpp)
 int cmd_launch(const Args& args);      // fmpc launch SCENARIO [--out DIR] [--mode ...] [faults]  (cmd_net.cpp)
-int cmd_bench_dds(const Args& args);   // fmpc bench dds [--agents 16] [--seconds 60]             (cmd_net.cpp)
+int cmd_bench_dds(const Args& args);   // fmpc bench dds [--agents 16] [--seconds 60] [--secure DIR] (cmd_net.cpp)
+int cmd_keys(const Args& args);        // fmpc keys init DIR | keys add DIR --agents N            (cmd_net.cpp)
+int cmd_view(const Args& args);        // fmpc view DIR [--out FILE] [--plans auto|all|none]      (cmd_view.cpp)
+//! Writes the replay page of run folder `dir` to `out` and says so (fmpc view, fmpc run --view).
+int write_view(const std::string& dir, const std::string& out, const std::string& plans);
 
 }  // namespace fmpc::app

@@ -8,6 +8,7 @@
 #include <fmpc/net/dds.hpp>
 #include <fmpc/net/process.hpp>
 #include <fmpc/net/runtime.hpp>
+#include <fmpc/net/security.hpp>
 #include <fmpc/net/stats.hpp>
 #include <fmpc/net/topics.hpp>
 #include <fmpc/sim/metrics.hpp>
@@ -18,6 +19,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -44,11 +46,29 @@ std::vector<std::string> runtime_args(const RuntimeOptions& o) {
                                 "--lost-inflation", num(o.lost_inflation), "--cmd-timeout", num(o.cmd_timeout),
                                 "--step-timeout", num(o.step_timeout), "--start-timeout", num(o.start_timeout),
                                 "--neighbour-positions", o.neighbour_positions,
-                                "--lease", num(o.dds.lease_duration)};
+                                "--lease", num(o.dds.lease_duration), "--envelope-margin", num(o.envelope_margin),
+                                "--quarantine", num(o.quarantine)};
+  if (!o.dds.keystore.empty()) a.insert(a.end(), {"--secure", o.dds.keystore});
+  if (o.dds.interface != "lo") a.insert(a.end(), {"--interface", o.dds.interface});
+  if (!o.dds.peers.empty()) {
+    std::string peers;
+    for (const auto& q : o.dds.peers) {
+      if (!peers.empty()) peers += ',';
+      peers += q;
+    }
+    a.insert(a.end(), {"--peers", peers});
+  }
   if (o.duration > 0) a.insert(a.end(), {"--duration", num(o.duration)});
   if (o.seed != 0) a.insert(a.end(), {"--seed", std::to_string(o.seed)});
   if (!o.dds.config.empty()) a.insert(a.end(), {"--dds-config", o.dds.config});
   return a;
+}
+
+//! A number for a message (4 significant digits).
+std::string brief(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.4g", v);
+  return b;
 }
 
 //! agent<i> for the first run of agent i, agent<i>.<r> for its r-th restart.
@@ -82,16 +102,14 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
   for (const auto& k : lo.kills)
     if (k.agent < 0 || k.agent >= sc.size() || !sc.agents[k.agent].controlled)
       throw std::invalid_argument("--kill: agent " + std::to_string(k.agent) + " is not a controlled quadcopter");
-  if (lo.runtime.dds.partition.empty())  // isolate this run from any other on the host
-    lo.runtime.dds.partition = "fmpc-launch-" + std::to_string(getpid()) + "-" +
-                               std::to_string(std::chrono::steady_clock::now().time_since_epoch().count() % 1000000007);
+  // No partition unless asked for: a ROS 2 node on the same domain sees the run (docs/dds.md).
   const std::string exe = lo.executable.empty() ? self_executable() : lo.executable;
   const std::string logs = lo.out + "/logs";
   std::filesystem::create_directories(logs);
   for (const auto& e : std::filesystem::directory_iterator(logs)) std::filesystem::remove(e.path());
   const auto common = runtime_args(lo.runtime);
 
-  Node node(lo.runtime.dds);  // SIGTERM / SIGINT: stop the children, then leave; poses: the simulated time
+  Node node(in_enclave(lo.runtime.dds, kLauncherEnclave));  // SIGTERM / SIGINT: stop the children, then leave; poses: the simulated time
   const int watched = lo.kills.empty() ? 0 : lo.kills.front().agent;
   Reader<PoseMsg> clock(node.participant(), pose_topic(watched), kPoseQos);
   WaitSet& ws = node.waitset();
@@ -107,6 +125,7 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
     const std::string tag = agent_tag(i, runs[i]);
     std::vector<std::string> a = {exe, "agent", lo.scenario_path, "--id", std::to_string(i), "--stats", logs + "/" + tag + ".json"};
     a.insert(a.end(), common.begin(), common.end());
+    if (runs[i] > 0) a.push_back("--joining");  // a restart joins the run under way
     agents[i] = ChildProcess::spawn(a, false, logs + "/" + tag + ".log", logs + "/" + tag + ".log");
     ++runs[i];
   };
@@ -124,13 +143,19 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
   for (const auto& k : lo.kills) faults.push_back({k});
 
   double t = -1.0;
+  dds_instance_handle_t clock_writer = 0;
   bool timed_out = false, interrupted = false;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(lo.timeout);
   std::vector<std::string> problems;
   for (;;) {
     ws.wait(DDS_MSECS(100));
     const double t_before = t;
-    clock.take([&](const PoseMsg& p, const dds_sample_info_t&) { t = std::max(t, p.stamp); });
+    // The launcher's clock follows the poses of the world it started (the first writer heard),
+    // so that another writer on that topic cannot trigger the faults early.
+    clock.take([&](const PoseMsg& p, const dds_sample_info_t& info) {
+      if (clock_writer == 0) clock_writer = info.publication_handle;
+      if (info.publication_handle == clock_writer && std::isfinite(p.stamp)) t = std::max(t, p.stamp);
+    });
     if (t > t_before && lo.on_time) lo.on_time(t);
     if (world.wait(0.0)) break;
     if (detail::stop_requested()) {
@@ -219,9 +244,73 @@ int run_launch(const sim::Scenario& scenario_in, const LaunchOptions& lo_in) {
                  {"dropped_injected", dropped},
                  {"missed_deadlines", missed},
                  {"latency_us", {{"count", latency.count()}, {"p50", latency.quantile(0.5)}, {"p99", latency.quantile(0.99)}, {"max", latency.max()}}}};
+  // The connectivity violations of the run (sim/metrics.cpp's count) without the edges of the
+  // agents it killed: the positions from positions_exact.csv, summarized with those edges removed.
+  auto violations_without_killed = [&] {
+    sim::Scenario without = sc;
+    for (const auto& f : faults)
+      if (f.killed) {
+        without.adjacency.row(f.kill.agent).setZero();
+        without.adjacency.col(f.kill.agent).setZero();
+      }
+    sim::Trajectory tr;
+    tr.agents = sc.size();
+    std::ifstream in(lo.out + "/positions_exact.csv");
+    std::string line;
+    std::getline(in, line);  // header
+    int step = 0, agent = 0;
+    double x = 0, y = 0, z = 0;
+    while (std::getline(in, line))
+      if (std::sscanf(line.c_str(), "%d,%d,%lf,%lf,%lf", &step, &agent, &x, &y, &z) == 5) {
+        if (agent == 0) {
+          tr.step.push_back(step);
+          tr.time.push_back(step * sc.dt);
+        }
+        tr.position.emplace_back(x, y, z);
+        tr.command.emplace_back(Eigen::Vector3d::Zero());
+        tr.status.push_back(sim::AgentStatus::kOptimal);
+        tr.solve_us.push_back(0.0f);
+      }
+    if (tr.position.size() != static_cast<size_t>(tr.records()) * static_cast<size_t>(sc.size())) return -1;
+    return sim::summarize(without, tr).connectivity_violations;
+  };
+  // The flight itself (docs/dds.md, "Exit codes"): a run that ended but failed is a failure too.
+  const nlohmann::json summary = read_json(lo.out + "/summary.json");
+  if (!summary.is_object()) {
+    problems.push_back("no trajectory recorded (" + lo.out + "/summary.json missing)");
+  } else {
+    if (summary.value("collisions", 0) > 0)
+      problems.push_back("collision: " + std::to_string(summary.value("collisions", 0)) +
+                         " quadcopter-steps closer than D = " + brief(sc.controller.collision.safety_distance) + " m");
+    // The links of a process the run killed are expected to stretch: counted without them.
+    const int recount = faults.empty() ? -1 : violations_without_killed();
+    const int stretched = recount >= 0 ? recount : summary.value("connectivity_violations", 0);
+    if (stretched > 0)
+      problems.push_back("connectivity: " + std::to_string(stretched) + " edge-steps farther than E = " +
+                         brief(sc.controller.connectivity.max_distance) + " m" +
+                         (recount >= 0 ? " (links of killed agents not counted)" : ""));
+    if (!summary.contains("converged_step") || summary["converged_step"].is_null())
+      problems.push_back("formation not reached: final formation error " + brief(summary.value("final_formation_error", -1.0)) +
+                         " m > " + brief(sc.success.formation_tolerance) + " m at t = " + brief(summary.value("final_time", -1.0)) + " s");
+  }
+  auto killed = [&](int j) {
+    for (const auto& f : faults)
+      if (f.kill.agent == j && f.killed) return true;
+    return false;
+  };
+  if (sc.controller.connectivity.constraints != ConstraintMode::kNone)
+    for (const auto& a : list)
+      for (const auto& e : a["lost_links"])
+        if (!killed(e["neighbour"].get<int>()))  // a link to a process the run killed is expected to go
+          problems.push_back("lost link: agent " + std::to_string(a["agent"].get<int>()) + " lost neighbour " +
+                             std::to_string(e["neighbour"].get<int>()) + " at t = " + brief(e["lost_at"].get<double>()) + " s");
+  for (const auto& f : faults)
+    if (f.killed && !f.restarted)
+      problems.push_back("agent " + std::to_string(f.kill.agent) + " killed at t = " + brief(f.killed_at) + " s and not restarted");
   m["problems"] = problems;
+  m["success"] = problems.empty();
   sim::write_file_atomic(lo.out + "/messages.json", m.dump(2) + "\n");
-  for (const auto& p : problems) std::fprintf(stderr, "fmpc launch: %s\n", p.c_str());
+  for (const auto& p : problems) std::fprintf(stderr, "fmpc launch: run failed: %s\n", p.c_str());
   return problems.empty() ? 0 : 1;
 }
 
