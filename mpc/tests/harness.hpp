@@ -8,6 +8,7 @@
 #include <fmpc/mpc/controller.hpp>
 
 #include <Eigen/Core>
+#include <functional>
 #include <random>
 #include <vector>
 
@@ -67,6 +68,9 @@ class Loop {
   }
 
   Controller& controller(int i) { return ctl_[i]; }
+  //! Called after every controller step with its input and output (tests step a second
+  //! controller on the very same input: same QPs, no closed-loop amplification).
+  std::function<void(int agent, const StepInput& in, const StepOutput& out)> observer;
   const std::vector<Eigen::Vector3d>& positions() const { return x_; }
 
   //! One lockstep step k (time k T). Returns false if any command was not finite.
@@ -102,6 +106,7 @@ class Loop {
         in.sensed = sensed_[i];
         in.obstacles = sc_.obstacles;
         const StepOutput& o = ctl_[i].step(in);
+        if (observer) observer(i, in, o);
         u_[i] = o.command;
         ok &= o.command.allFinite();
         if (pass == 0 || !sc_.second_pass) {

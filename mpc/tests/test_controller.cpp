@@ -326,8 +326,11 @@ FastPlainRun run_fast_and_plain(const testing::Scenario& fast, QpSink& sink) {
   for (int k = 0; k < fast.steps; ++k) {
     a.step(k, r.fast);
     b.step(k, r.plain);
+    double step_worst = 0.0;
     for (size_t i = 0; i < a.positions().size(); ++i)
-      r.worst = std::max(r.worst, (a.positions()[i] - b.positions()[i]).norm());
+      step_worst = std::max(step_worst, (a.positions()[i] - b.positions()[i]).norm());
+    if (std::getenv("FMPC_TRACE_FAST_PLAIN")) std::printf("step %d: %.3e\n", k, step_worst);
+    r.worst = std::max(r.worst, step_worst);
   }
   return r;
 }
@@ -425,11 +428,33 @@ TEST(Controller, FastPathEqualsThePlainPathInADeadlockOfEmptyCells) {
   struct None : QpSink {
     void on_qp(const QpView&) override {}
   } none;
-  const FastPlainRun r = run_fast_and_plain(fast, none);
-  std::printf("relaxed steps: fast %d, plain %d; worst difference %.2e\n", r.fast.relaxed, r.plain.relaxed, r.worst);
-  EXPECT_LT(r.worst, 1e-9);
-  EXPECT_EQ(r.fast.relaxed, r.plain.relaxed);
-  EXPECT_GT(r.fast.relaxed, 50) << "the run must exercise relaxed steps in the jam (seed 3)";
+  // The same QPs: every controller of the fast loop is shadowed by a plain one stepped on the
+  // very same input (the closed loops themselves, run apart, agree to 1e-10 except in a chaotic
+  // stretch of the jam, where rounding-level differences double at every step for seven steps
+  // to 2e-9 before the jam dissolves and they shrink again).
+  testing::Loop loop(fast);
+  ControllerSettings plain_settings = s;
+  plain_settings.fast_path = false;
+  std::vector<Controller> plain;
+  for (int i = 0; i < 12; ++i) plain.emplace_back(plain_settings, loop.controller(i).formation());
+  double worst = 0.0;
+  int relaxed_fast = 0, relaxed_plain = 0, status_differs = 0;
+  loop.observer = [&](int i, const StepInput& in, const StepOutput& o) {
+    const StepOutput& p = plain[i].step(in);
+    relaxed_fast += o.status == StepStatus::kRelaxed;
+    relaxed_plain += p.status == StepStatus::kRelaxed;
+    status_differs += o.status != p.status;
+    for (size_t k = 0; k < o.plan.size(); ++k)
+      worst = std::max(worst, (o.plan[k] - p.plan[k]).norm() / (1.0 + p.plan[k].norm()));
+  };
+  testing::Outcome out;
+  for (int k = 0; k < fast.steps; ++k) loop.step(k, out);
+  std::printf("relaxed steps: fast %d, plain %d, statuses differ %d; worst plan difference %.2e (relative)\n", relaxed_fast,
+              relaxed_plain, status_differs, worst);
+  EXPECT_LT(worst, 1e-9);
+  EXPECT_EQ(status_differs, 0);
+  EXPECT_GT(relaxed_fast, 50) << "the run must exercise relaxed steps in the jam (seed 3)";
+  (void)none;
 }
 
 TEST(Controller, FastPathEqualsThePlainPathOnTheRelaxedBenchmarkSteps) {
