@@ -1,7 +1,11 @@
 # formation-mpc: distributed model-predictive formation control of quadcopter swarms.
-# Components, dependencies pointing one way:
-#   qp (dense QP solver) <- mpc (controller of one quadcopter) <- sim, net, dyn <- apps
-# testing/ holds support for the tests of every component (heap allocation counting).
+# Components, dependencies pointing one way (a <- b: b uses a):
+#   qp (dense QP solver) <- mpc (controller of one quadcopter) <- sim (scenarios, simulator,
+#   metrics) <- net (one process per quadcopter over Cyclone DDS) <- apps (the fmpc command)
+#   dyn (MuJoCo rigid bodies; Eigen and MuJoCo only, a leaf) <- sim, when FMPC_WITH_MUJOCO
+#   bench (Google Benchmark programs) uses qp, mpc, dyn and sim
+# qp_io (qp/: the JSON-lines QP format) is used by sim and apps. testing/ holds support for the
+# tests of every component (heap allocation counting).
 cmake_minimum_required(VERSION 3.25)
 project(formation_mpc VERSION 0.1.0 LANGUAGES CXX)
 

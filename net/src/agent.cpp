@@ -12,6 +12,7 @@
 #include <fmpc/net/stats.hpp>
 #include <fmpc/net/topics.hpp>
 #include <fmpc/net/validate.hpp>
+#include <fmpc/sim/agents.hpp>
 
 #include <nlohmann/json.hpp>
 
@@ -83,17 +84,7 @@ class Agent {
   Agent(const sim::Scenario& sc, int id, const RuntimeOptions& opt)
       : sc_(sc), id_(id), opt_(opt), n_(sc.size()), dt_(sc.dt) {
     const auto nb = sc.neighbours(id);
-    FormationData f;
-    f.id = id;
-    f.displacement = sc.agents[id].displacement;
-    for (int j : nb) f.neighbours.push_back({j, sc.agents[j].displacement});
-    if (sc.controller.reference == ReferenceKind::kPredefined) {  // Eq. 33 from z(0) = x(0) - d
-      std::vector<Eigen::Vector3d> z0;
-      for (const auto& a : sc.agents) z0.push_back(a.position - a.displacement);
-      f.predefined_reference = predefined_references(sc.adjacency, z0, sc.dt, sc.reference_step,
-                                                     sc.steps() + sc.controller.prediction_horizon + 1)[id];
-    }
-    controller_ = std::make_unique<Controller>(sc.controller, f);
+    controller_ = std::make_unique<Controller>(sc.controller, sim::formation_data(sc, id, sim::scenario_references(sc)));
     validator_ = std::make_unique<MessageValidator>(id, n_, nb, opt.future_tolerance);
     const std::uint64_t seed = (opt.seed != 0 ? opt.seed : sc.seed) * 0x9E3779B97F4A7C15ULL + static_cast<std::uint64_t>(id) + 1;
     rng_.seed(seed);
@@ -124,7 +115,7 @@ class Agent {
     // Buffers of the step, sized once.
     inbox_.reserve(nb.size());
     sensed_.reserve(sc.controller.max_sensed);
-    candidates_.reserve(n_);
+    nearby_.reserve(n_);
     obstacles_ = sc.obstacles;
     base_obstacles_ = obstacles_.size();
     obstacles_.reserve(base_obstacles_ + nb.size());
@@ -470,19 +461,14 @@ class Agent {
     }
     // Sensing: every other quadcopter within the sensing radius (collision plane), nearest first.
     const Eigen::Vector3d xi = from_dds(pose_[id_].position);
-    candidates_.clear();
-    const auto& cs = sc_.controller.collision;
+    nearby_.clear();
     for (int j = 0; j < n_; ++j) {
       if (j == id_ || !have_pose_[j] || pose_[j].stamp < t - opt_.lost_after) continue;
-      const Eigen::Vector3d d = from_dds(pose_[j].position) - xi;
-      const double dist = planar ? d.head<2>().norm() : d.norm();
-      if (dist <= cs.sensing_radius) candidates_.emplace_back(dist, j);
+      nearby_.offer(j, plane_distance(from_dds(pose_[j].position), xi, planar), sc_.controller.collision.sensing_radius);
     }
-    const size_t keep = std::min(candidates_.size(), static_cast<size_t>(sc_.controller.max_sensed));
-    std::partial_sort(candidates_.begin(), candidates_.begin() + static_cast<std::ptrdiff_t>(keep), candidates_.end());
-    sensed_.resize(keep);
-    for (size_t q = 0; q < keep; ++q)
-      sensed_[q] = SensedAgent{candidates_[q].second, from_dds(pose_[candidates_[q].second].position)};
+    const auto nearest = nearby_.pick(sc_.controller.max_sensed);
+    sensed_.resize(nearest.size());
+    for (size_t q = 0; q < nearest.size(); ++q) sensed_[q] = SensedAgent{nearest[q].id, from_dds(pose_[nearest[q].id].position)};
 
     StepInput in;
     in.time = t;
@@ -629,7 +615,7 @@ class Agent {
 
   std::vector<AgentMessage> inbox_;
   std::vector<SensedAgent> sensed_;
-  std::vector<std::pair<double, int>> candidates_;
+  sim::NearestFirst nearby_;  //!< the other quadcopters with a fresh pose, nearest first
   std::vector<Obstacle> obstacles_;
   size_t base_obstacles_ = 0;
   AgentMessage scratch_;

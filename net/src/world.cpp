@@ -10,6 +10,7 @@
 #include <fmpc/net/runtime.hpp>
 #include <fmpc/net/stats.hpp>
 #include <fmpc/net/topics.hpp>
+#include <fmpc/sim/agents.hpp>
 #include <fmpc/sim/metrics.hpp>
 #include <fmpc/sim/plant.hpp>
 #include <fmpc/sim/simulator.hpp>
@@ -205,30 +206,10 @@ class World {
     }
   }
 
-  void record(long k) {
-    traj_.step.push_back(static_cast<int>(k));
-    traj_.time.push_back(static_cast<double>(k) * dt_);
-    const auto x = plant_->positions();
-    for (int i = 0; i < n_; ++i) {
-      traj_.position.push_back(x[i]);
-      traj_.command.push_back(u_[i]);
-      traj_.status.push_back(status_[i]);
-      traj_.solve_us.push_back(solve_us_[i]);
-    }
-  }
+  void record(long k) { traj_.append(static_cast<int>(k), static_cast<double>(k) * dt_, plant_->positions(), u_, status_, solve_us_); }
 
-  //! The simulator's stop rule (sim/simulator.cpp): converged and settled, when asked for.
-  bool settled() {
-    if (!sc_.success.stop_when_settled) return false;
-    double speed = 0.0;
-    for (const auto& u : u_) speed = std::max(speed, u.cwiseAbs().maxCoeff());
-    if (speed <= sc_.success.settle_speed &&
-        sim::formation_error(plant_->positions(), sc_.agents) <= sc_.success.formation_tolerance)
-      ++settled_;
-    else
-      settled_ = 0;
-    return settled_ >= sc_.success.settle_steps;
-  }
+  //! The simulator's stop rule (sim/agents.hpp): converged and settled, when asked for.
+  bool settled() { return settle_.update(sc_, plant_->positions(), u_); }
 
   bool answered(long k) const {
     for (int i = 0; i < n_; ++i) {
@@ -360,7 +341,7 @@ class World {
   bool poses_ended_ = false;
   std::int64_t unanswered_ = 0;  //!< realtime: vehicle-ticks without the answer to the previous pose
   std::int64_t plan_followed_ = 0;  //!< realtime: vehicle-ticks flown on the latest command's plan
-  int settled_ = 0;
+  sim::SettleRule settle_;
   std::int64_t poses_sent_ = 0, cmds_received_ = 0, bad_cmds_ = 0, held_ = 0, timeouts_ = 0, late_ticks_ = 0;
 };
 

@@ -144,11 +144,6 @@ double expect_equal_to_simulator(const LaunchRun& r, const sim::Trajectory& t, i
   return worst;
 }
 
-double planar_distance(const Eigen::Vector3d& a, const Eigen::Vector3d& b, bool planar) {
-  const Eigen::Vector3d d = a - b;
-  return planar ? d.head<2>().norm() : d.norm();
-}
-
 //! Smallest distance between two quadcopters over the run, among `who` (all if empty).
 double min_pair_distance(const LaunchRun& r, const sim::Scenario& sc, const std::vector<int>& who = {}) {
   std::vector<int> ids = who;
@@ -157,7 +152,7 @@ double min_pair_distance(const LaunchRun& r, const sim::Scenario& sc, const std:
   double m = std::numeric_limits<double>::infinity();
   for (const auto& step : r.x)
     for (size_t a = 0; a < ids.size(); ++a)
-      for (size_t b = a + 1; b < ids.size(); ++b) m = std::min(m, planar_distance(step[ids[a]], step[ids[b]], sc.planar()));
+      for (size_t b = a + 1; b < ids.size(); ++b) m = std::min(m, plane_distance(step[ids[a]], step[ids[b]], sc.planar()));
   return m;
 }
 

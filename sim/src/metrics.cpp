@@ -19,10 +19,6 @@ namespace fmpc::sim {
 
 namespace {
 
-double plane_distance(const Eigen::Vector3d& a, const Eigen::Vector3d& b, bool planar) {
-  return planar ? (a - b).head<2>().norm() : (a - b).norm();
-}
-
 //! Nearest-rank percentile of a sorted sample.
 double percentile(const std::vector<float>& sorted, double p) {
   if (sorted.empty()) return 0.0;

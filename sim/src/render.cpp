@@ -12,10 +12,6 @@
 namespace fmpc::sim {
 namespace {
 
-double plane_distance(const Eigen::Vector3d& a, const Eigen::Vector3d& b, bool planar) {
-  return planar ? (a - b).head<2>().norm() : (a - b).norm();
-}
-
 dyn::Rgba with_alpha(std::array<float, 4> c, float a) { return {c[0], c[1], c[2], a}; }
 
 struct Frame {

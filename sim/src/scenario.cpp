@@ -364,10 +364,6 @@ struct Parser {
   }
 };
 
-double plane_distance(const Eigen::Vector3d& a, const Eigen::Vector3d& b, bool planar) {
-  return planar ? (a - b).head<2>().norm() : (a - b).norm();
-}
-
 //! A computed distance for a message: 4 significant digits.
 std::string short_number(double v) {
   char b[32];

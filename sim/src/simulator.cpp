@@ -1,5 +1,7 @@
 #include <fmpc/sim/simulator.hpp>
 
+#include <fmpc/sim/agents.hpp>
+
 #include "grid.hpp"
 
 #include <algorithm>
@@ -11,36 +13,6 @@
 #include <thread>
 
 namespace fmpc::sim {
-
-const char* to_string(AgentStatus s) {
-  switch (s) {
-    case AgentStatus::kOptimal: return "optimal";
-    case AgentStatus::kRelaxed: return "relaxed";
-    case AgentStatus::kFallback: return "fallback";
-    case AgentStatus::kUncontrolled: return "uncontrolled";
-  }
-  return "?";
-}
-
-AgentStatus agent_status(StepStatus s) {
-  switch (s) {
-    case StepStatus::kOptimal: return AgentStatus::kOptimal;
-    case StepStatus::kRelaxed: return AgentStatus::kRelaxed;
-    case StepStatus::kFallback: return AgentStatus::kFallback;
-  }
-  return AgentStatus::kFallback;
-}
-
-void Trajectory::reserve(int n, int records) {
-  agents = n;
-  const size_t total = static_cast<size_t>(n) * static_cast<size_t>(records);
-  step.reserve(records);
-  time.reserve(records);
-  position.reserve(total);
-  command.reserve(total);
-  status.reserve(total);
-  solve_us.reserve(total);
-}
 
 double formation_error(std::span<const Eigen::Vector3d> x, const std::vector<AgentSpec>& agents) {
   double worst = 0.0;
@@ -134,8 +106,8 @@ struct alignas(64) Scratch {
   std::vector<AgentMessage> inbox;                 //!< (|N_i|) messages, capacity the largest |N_i|
   std::vector<SensedAgent> sensed;                 //!< (<= max_sensed) sensed quadcopters
   std::vector<Obstacle> obstacles;                 //!< (<= max_obstacles) seen (finite sensing radius)
-  std::vector<std::pair<double, int>> candidates;  //!< (distance, id), sized n
-  std::vector<std::pair<double, int>> seen;        //!< (clearance, obstacle index), sized to the obstacles
+  NearestFirst nearby;                             //!< other quadcopters by distance, sized n
+  NearestFirst seen;                               //!< obstacles by clearance, sized to the obstacles
 };
 
 }  // namespace
@@ -165,7 +137,7 @@ struct Simulator::Impl {
   alignas(64) std::atomic<int> next{0};  //!< next quadcopter to compute; its own cache line
   char pad_[64 - sizeof(std::atomic<int>)] = {};  //!< keeps the fields below off that line
   int k = 0;
-  int settled = 0;
+  SettleRule settle;
   bool finished = false;
   Trajectory traj;
 
@@ -205,25 +177,20 @@ struct Simulator::Impl {
     // Sensing: every other quadcopter within the sensing radius (collision plane), nearest first.
     const auto& cs = sc.controller.collision;
     const bool planar = sc.planar();
-    auto& cand = scr.candidates;
-    cand.clear();
+    scr.nearby.clear();
     auto consider = [&](int j) {
-      if (j == i) return;
-      const Eigen::Vector3d d = x[j] - x[i];
-      const double dist = planar ? d.head<2>().norm() : d.norm();
-      if (dist <= cs.sensing_radius) cand.emplace_back(dist, j);
+      if (j != i) scr.nearby.offer(j, plane_distance(x[j], x[i], planar), cs.sensing_radius);
     };
     if (use_grid) {
       grid.query(x[i], cs.sensing_radius, consider);
     } else {
       for (int j = 0; j < n(); ++j) consider(j);
     }
-    const size_t keep = std::min(cand.size(), static_cast<size_t>(sc.controller.max_sensed));
-    std::partial_sort(cand.begin(), cand.begin() + static_cast<std::ptrdiff_t>(keep), cand.end());
+    const auto nearest = scr.nearby.pick(sc.controller.max_sensed);
     auto& sensed = scr.sensed;
-    sensed.resize(keep);  // capacity reserved at setup
-    for (size_t s = 0; s < keep; ++s) {
-      const int j = cand[s].second;
+    sensed.resize(nearest.size());  // capacity reserved at setup
+    for (size_t s = 0; s < nearest.size(); ++s) {
+      const int j = nearest[s].id;
       // A neighbour's sensed position is its message's (one noisy observation per step).
       const auto it = std::lower_bound(a.neighbours.begin(), a.neighbours.end(), j);
       sensed[s] = SensedAgent{j, it != a.neighbours.end() && *it == j ? inbox[static_cast<size_t>(it - a.neighbours.begin())].position
@@ -237,21 +204,16 @@ struct Simulator::Impl {
     in.sensed = sensed;
     in.obstacles = sc.obstacles;
     if (filter_obstacles) {  // obstacles within the sensing radius only, nearest first
-      auto& oc = scr.seen;
-      oc.clear();
-      auto see = [&](int o) {
-        const double c = clearance(sc.obstacles[o], x[i], planar);
-        if (c <= cs.sensing_radius) oc.emplace_back(c, o);
-      };
+      scr.seen.clear();
+      auto see = [&](int o) { scr.seen.offer(o, clearance(sc.obstacles[o], x[i], planar), cs.sensing_radius); };
       if (opt.brute_force) {
         for (int o = 0; o < static_cast<int>(sc.obstacles.size()); ++o) see(o);
       } else {
         obstacle_grid.query(x[i], cs.sensing_radius + obstacle_reach, see);
       }
-      const size_t keep_o = std::min(oc.size(), static_cast<size_t>(sc.controller.max_obstacles));
-      std::partial_sort(oc.begin(), oc.begin() + static_cast<std::ptrdiff_t>(keep_o), oc.end());
-      scr.obstacles.resize(keep_o);
-      for (size_t o = 0; o < keep_o; ++o) scr.obstacles[o] = sc.obstacles[oc[o].second];
+      const auto nearest_obstacles = scr.seen.pick(sc.controller.max_obstacles);
+      scr.obstacles.resize(nearest_obstacles.size());
+      for (size_t o = 0; o < nearest_obstacles.size(); ++o) scr.obstacles[o] = sc.obstacles[nearest_obstacles[o].id];
       in.obstacles = scr.obstacles;
     }
     if (opt.observer) opt.observer(i, in);
@@ -304,29 +266,7 @@ struct Simulator::Impl {
     }
   }
 
-  void record() {
-    traj.step.push_back(k);
-    traj.time.push_back(t());
-    const auto x = plant->positions();
-    for (int i = 0; i < n(); ++i) {
-      traj.position.push_back(x[i]);
-      traj.command.push_back(commands[i]);
-      traj.status.push_back(statuses[i]);
-      traj.solve_us.push_back(solve_us[i]);
-    }
-  }
-
-  bool settled_now() {
-    if (!sc.success.stop_when_settled) return false;
-    double speed = 0.0;
-    for (const auto& u : commands) speed = std::max(speed, u.cwiseAbs().maxCoeff());
-    if (speed <= sc.success.settle_speed &&
-        formation_error(plant->positions(), sc.agents) <= sc.success.formation_tolerance)
-      ++settled;
-    else
-      settled = 0;
-    return settled >= sc.success.settle_steps;
-  }
+  void record() { traj.append(k, t(), plant->positions(), commands, statuses, solve_us); }
 };
 
 Simulator::Simulator(const Scenario& scenario, SimulatorOptions options)
@@ -336,13 +276,7 @@ Simulator::Simulator(const Scenario& scenario, SimulatorOptions options)
   m.plant = make_plant(m.sc);
   const int n = m.n();
   const auto& cs = m.sc.controller;
-  std::vector<std::vector<Eigen::Vector3d>> reference;
-  if (cs.reference == ReferenceKind::kPredefined) {  // Eq. 33 from z(0) = x(0) - d
-    std::vector<Eigen::Vector3d> z0;
-    for (const auto& a : m.sc.agents) z0.push_back(a.position - a.displacement);
-    reference = predefined_references(m.sc.adjacency, z0, m.sc.dt, m.sc.reference_step,
-                                      m.sc.steps() + cs.prediction_horizon + 1);
-  }
+  const auto references = scenario_references(m.sc);
   m.agents.resize(n);
   size_t max_degree = 0;
   for (int i = 0; i < n; ++i) {
@@ -350,13 +284,8 @@ Simulator::Simulator(const Scenario& scenario, SimulatorOptions options)
     a.neighbours = m.sc.neighbours(i);
     max_degree = std::max(max_degree, a.neighbours.size());
     if (!m.sc.agents[i].controlled) continue;
-    FormationData f;
-    f.id = i;
-    f.displacement = m.sc.agents[i].displacement;
-    for (int j : a.neighbours) f.neighbours.push_back({j, m.sc.agents[j].displacement});
-    if (!reference.empty()) f.predefined_reference = reference[i];
     try {
-      a.controller = std::make_unique<Controller>(cs, f);
+      a.controller = std::make_unique<Controller>(cs, formation_data(m.sc, i, references));
       if (m.opt.qp_sink) a.controller->set_qp_sink(m.opt.qp_sink);
     } catch (const std::invalid_argument& e) {
       throw ScenarioError(m.sc.source + ": controller: " + e.what());
@@ -378,8 +307,8 @@ Simulator::Simulator(const Scenario& scenario, SimulatorOptions options)
     s.inbox.reserve(max_degree);
     s.sensed.reserve(static_cast<size_t>(std::max(0, cs.max_sensed)));
     s.obstacles.reserve(static_cast<size_t>(std::max(0, cs.max_obstacles)));
-    s.candidates.reserve(n);
-    s.seen.reserve(m.sc.obstacles.size());
+    s.nearby.reserve(n);
+    s.seen.reserve(static_cast<int>(m.sc.obstacles.size()));
   }
   // A finite sensing radius: each quadcopter sees the obstacles within it, through a static grid.
   m.filter_obstacles = std::isfinite(cs.collision.sensing_radius) && !m.sc.obstacles.empty();
@@ -424,7 +353,7 @@ bool Simulator::step() {
   auto& m = *impl_;
   if (m.finished) return false;
   m.compute();
-  const bool settled = m.settled_now();
+  const bool settled = m.settle.update(m.sc, m.plant->positions(), m.commands);
   const bool last = m.k >= m.sc.steps() || settled;
   if (m.opt.record && (last || m.k % std::max(1, m.opt.record_every) == 0)) m.record();
   if (last) {

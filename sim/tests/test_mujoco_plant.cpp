@@ -123,7 +123,7 @@ Outcome outcome_of(const Scenario& sc, const Trajectory& tr) {
     for (int i = 0; i < n; ++i) {
       for (int j = i + 1; j < n; ++j) {
         const Eigen::Vector3d diff = tr.x(r, i) - tr.x(r, j);
-        const double dij = planar ? diff.head<2>().norm() : diff.norm();
+        const double dij = plane_distance(tr.x(r, i), tr.x(r, j), planar);
         o.min_agent = std::min(o.min_agent, dij);
         below = below || dij < d;
         if (sc.adjacency(i, j) != 0 || sc.adjacency(j, i) != 0) o.max_edge = std::max(o.max_edge, diff.norm());
@@ -246,7 +246,7 @@ Dense dense_outcome(const Scenario& sc, const Trajectory& tr, const MujocoPlant*
         for (const Obstacle& ob : sc.obstacles) o.min_obstacle = std::min(o.min_obstacle, clearance(ob, xi, planar));
         for (int j = i + 1; j < n; ++j) {
           const Eigen::Vector3d diff = xi - x[static_cast<std::size_t>(j)];
-          o.min_agent = std::min(o.min_agent, planar ? diff.head<2>().norm() : diff.norm());
+          o.min_agent = std::min(o.min_agent, plane_distance(xi, x[static_cast<std::size_t>(j)], planar));
           if (sc.adjacency(i, j) != 0 || sc.adjacency(j, i) != 0) o.max_edge = std::max(o.max_edge, diff.norm());
         }
       }

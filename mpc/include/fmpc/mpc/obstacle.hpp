@@ -25,4 +25,10 @@ Eigen::Vector3d nearest_point(const Obstacle& o, const Eigen::Vector3d& p, bool 
 //! Clearance: distance from p to the nearest point (0 inside), in the x-y plane when planar.
 double clearance(const Obstacle& o, const Eigen::Vector3d& p, bool planar);
 
+//! Distance between two quadcopters [m] in the collision plane: in the x-y plane when planar
+//! (the others are vertical cylinders, Sec. 4), else in 3-D. Every collision check and metric uses it.
+inline double plane_distance(const Eigen::Vector3d& a, const Eigen::Vector3d& b, bool planar) {
+  return planar ? (a - b).head<2>().norm() : (a - b).norm();
+}
+
 }  // namespace fmpc

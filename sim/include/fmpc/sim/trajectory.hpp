@@ -6,6 +6,7 @@
 
 #include <Eigen/Core>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 namespace fmpc::sim {
@@ -32,6 +33,10 @@ struct Trajectory {
   float us(int r, int i) const { return solve_us[static_cast<size_t>(r) * agents + i]; }
   //! Reserves room for `records` records of `n` quadcopters.
   void reserve(int n, int records);
+  //! Appends the record of step k at time t [s]: every quadcopter's position, command, status
+  //! and solve time (n = agents each). No allocation within the reserved room.
+  void append(int k, double t, std::span<const Eigen::Vector3d> positions, std::span<const Eigen::Vector3d> commands,
+              std::span<const AgentStatus> statuses, std::span<const float> solve_us);
 };
 
 }  // namespace fmpc::sim

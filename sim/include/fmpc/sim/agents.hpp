@@ -1,0 +1,62 @@
+// What every runtime of a scenario does the same way for each quadcopter: the simulator
+// (simulator.hpp) and the DDS agent and world (net/) take their FormationData, their sensed
+// quadcopters (nearest first) and their stop rule from here, so the two cannot drift apart.
+#pragma once
+
+#include <fmpc/mpc/controller.hpp>
+#include <fmpc/sim/scenario.hpp>
+
+#include <Eigen/Core>
+#include <span>
+#include <utility>
+#include <vector>
+
+namespace fmpc::sim {
+
+//! Eq. 33: the predefined references r_i(k) of every quadcopter, [agent][step] for the steps
+//! 0 .. steps() + Hp (from z(0) = x(0) - d, Euler step controller.reference_step); empty unless
+//! controller.reference is predefined.
+std::vector<std::vector<Eigen::Vector3d>> scenario_references(const Scenario& scenario);
+
+//! What quadcopter i knows of the formation at setup: its displacement, its graph neighbours
+//! N_i (increasing ids) with theirs, and its predefined reference (references from
+//! scenario_references; empty: none).
+FormationData formation_data(const Scenario& scenario, int i, const std::vector<std::vector<Eigen::Vector3d>>& references);
+
+//! The quadcopters (or obstacles) one quadcopter takes into account: every candidate within the
+//! sensing radius, nearest first (equal distances: smaller id first), at most `max` of them.
+//! Sized once for `capacity` candidates; offer() and pick() do not allocate after that.
+class NearestFirst {
+ public:
+  struct Candidate {
+    double distance;  //!< [m] in the collision plane (plane_distance), or an obstacle's clearance
+    int id;
+    bool operator<(const Candidate& o) const { return distance < o.distance || (distance == o.distance && id < o.id); }
+  };
+  void reserve(int capacity) { candidates_.reserve(static_cast<size_t>(capacity)); }
+  void clear() { candidates_.clear(); }
+  //! Candidate `id` at `distance`: kept if distance <= radius.
+  void offer(int id, double distance, double radius) {
+    if (distance <= radius) candidates_.push_back({distance, id});
+  }
+  //! The nearest `max` candidates offered since clear(), nearest first.
+  std::span<const Candidate> pick(int max);
+
+ private:
+  std::vector<Candidate> candidates_;
+};
+
+//! The run's stop rule (success.stop_when_settled): converged (formation error within
+//! success.formation_tolerance) with every command component within success.settle_speed for
+//! success.settle_steps consecutive steps. Call once per step with that step's commands.
+class SettleRule {
+ public:
+  //! True once the run may stop (always false unless stop_when_settled).
+  bool update(const Scenario& scenario, std::span<const Eigen::Vector3d> positions,
+              std::span<const Eigen::Vector3d> commands);
+
+ private:
+  int settled_ = 0;  //!< consecutive settled steps so far
+};
+
+}  // namespace fmpc::sim
