@@ -8,6 +8,7 @@
 #include <fmpc/sim/qp_dump.hpp>
 #include <fmpc/sim/render.hpp>
 #include <fmpc/sim/scenario.hpp>
+#include <fmpc/sim/scenario_keys.hpp>
 #include <fmpc/sim/simulator.hpp>
 #include <fmpc/sim/swarm.hpp>
 
@@ -20,6 +21,7 @@
 #include <sstream>
 #include <thread>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -87,14 +89,16 @@ std::string one_positional(const ArgParser& p, const char* what) {
 int cmd_run(const Args& args) {
   const ArgParser p(args, {"--out", "--seed", "--threads", "--log-every", "--dump-qp"}, {"--plot", "--render"});
   const std::string file = one_positional(p, "SCENARIO file");
-  sim::Scenario sc = sim::load_scenario(file);  // throws ScenarioError (exit 2) before anything is written
+  std::vector<std::string> warnings;
+  sim::Scenario sc = sim::load_scenario(file, &warnings);  // throws ScenarioError (exit 2) before anything is written
   if (p.value("--seed")) {
     const long seed = p.integer("--seed", 1);
     if (seed < 0) throw std::invalid_argument("option --seed: must not be negative");
-    sc.seed = static_cast<std::uint64_t>(seed);
+    sc.seed = static_cast<std::uint64_t>(seed);  // any seed >= 0 is valid: sc stays checked
   }
-  for (const auto& w : sim::validate_scenario(sc)) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   sim::SimulatorOptions opt;
+  opt.check_scenario = false;  // load_scenario has checked every value once
   opt.threads = static_cast<int>(p.integer("--threads", 1));
   opt.record_every = static_cast<int>(p.integer("--log-every", 1));
   if (opt.threads < 1 || opt.threads > 256) throw std::invalid_argument("option --threads: must be in [1, 256]");
@@ -126,11 +130,33 @@ int cmd_run(const Args& args) {
   return 0;
 }
 
+int cmd_keys(const Args& args) {
+  const ArgParser p(args, {"--update"}, {});
+  if (const auto file = p.value("--update")) {  // docs/scenario.md: its generated tables from the key list
+    std::ifstream in(*file, std::ios::binary);
+    if (!in) throw std::invalid_argument("--update: " + *file + " cannot be opened");
+    std::ostringstream text;
+    text << in.rdbuf();
+    const std::string updated = sim::with_key_tables(text.str());
+    if (updated != text.str()) sim::write_file_atomic(*file, updated);
+    std::printf("%s: key tables %s\n", file->c_str(), updated != text.str() ? "updated" : "already up to date");
+    return 0;
+  }
+  if (p.positionals().size() > 1) throw std::invalid_argument("expected at most one section");
+  if (!p.positionals().empty()) {
+    std::printf("%s", sim::key_table(p.positionals()[0]).c_str());  // an unknown section: invalid_argument
+    return 0;
+  }
+  for (const auto& section : sim::key_table_sections()) std::printf("%s\n", sim::key_table(section).c_str());
+  return 0;
+}
+
 int cmd_validate(const Args& args) {
   const ArgParser p(args, {}, {});
   const std::string file = one_positional(p, "SCENARIO file");
-  const sim::Scenario sc = sim::load_scenario(file);
-  for (const auto& w : sim::validate_scenario(sc)) std::fprintf(stderr, "warning: %s\n", w.c_str());
+  std::vector<std::string> warnings;
+  const sim::Scenario sc = sim::load_scenario(file, &warnings);
+  for (const auto& w : warnings) std::fprintf(stderr, "warning: %s\n", w.c_str());
   int edges = static_cast<int>(sc.adjacency.count());
   std::printf("%s: valid: '%s', %d quadcopters, %d directed links, %zu obstacles, %d steps of %.3g s, %s / %s\n",
               file.c_str(), sc.name.c_str(), sc.size(), edges, sc.obstacles.size(), sc.steps(), sc.dt,

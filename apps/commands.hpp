@@ -12,6 +12,7 @@ using Args = std::vector<std::string>;
 
 int cmd_run(const Args& args);         // fmpc run SCENARIO [--out DIR] [--seed N] [--plot] ...   (cmd_sim.cpp)
 int cmd_validate(const Args& args);    // fmpc validate SCENARIO                                  (cmd_sim.cpp)
+int cmd_keys(const Args& args);        // fmpc keys [SECTION] [--update FILE]                     (cmd_sim.cpp)
 int cmd_plot(const Args& args);        // fmpc plot DIR                                           (cmd_sim.cpp)
 int cmd_experiment(const Args& args);  // fmpc experiment NAME [--runs N] [--jobs J] [--out DIR]  (cmd_sim.cpp)
 int cmd_bench_swarm(const Args& args); // fmpc bench swarm --agents 10,100,1000 [--json FILE]     (cmd_sim.cpp)

@@ -13,6 +13,7 @@ constexpr const char* kUsage =
     "usage: fmpc <command> [arguments]\n"
     "  run SCENARIO [--out DIR] [--seed N] [--plot]   fly a scenario, write trajectory.csv and summary.json\n"
     "  validate SCENARIO                              check a scenario file\n"
+    "  keys [scenario|controller] [--update FILE]     every scenario key (markdown); --update: the tables in FILE\n"
     "  plot DIR                                       figures of a finished run\n"
     "  experiment NAME [--runs N] [--jobs J] [--out DIR]   the paper's experiments (table1, horizon, reference)\n"
     "  bench step|qp|swarm|dds ...                    benchmarks\n"
@@ -24,6 +25,7 @@ int dispatch(const std::string& command, const fmpc::app::Args& rest) {
   using namespace fmpc::app;
   if (command == "run") return cmd_run(rest);
   if (command == "validate") return cmd_validate(rest);
+  if (command == "keys") return cmd_keys(rest);
   if (command == "plot") return cmd_plot(rest);
   if (command == "experiment") return cmd_experiment(rest);
   if (command == "agent") return cmd_agent(rest);

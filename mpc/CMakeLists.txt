@@ -1,4 +1,4 @@
-add_library(fmpc_mpc src/settings.cpp src/obstacle.cpp src/terms.cpp src/polygon.cpp src/controller.cpp src/workload.cpp)
+add_library(fmpc_mpc src/fields.cpp src/settings.cpp src/obstacle.cpp src/terms.cpp src/polygon.cpp src/controller.cpp src/workload.cpp)
 add_library(fmpc::mpc ALIAS fmpc_mpc)
 target_include_directories(fmpc_mpc PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(fmpc_mpc PUBLIC fmpc::qp Eigen3::Eigen PRIVATE fmpc_warnings)

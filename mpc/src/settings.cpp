@@ -1,26 +1,237 @@
+#include <fmpc/mpc/message.hpp>
 #include <fmpc/mpc/settings.hpp>
 
+#include <algorithm>
+#include <array>
 #include <cmath>
-#include <sstream>
 #include <stdexcept>
 
 namespace fmpc {
 
-const char* to_string(Formulation v) { return v == Formulation::kRobust ? "robust" : "paper"; }
-const char* to_string(Architecture v) { return v == Architecture::kDistributed ? "distributed" : "decentralized"; }
-const char* to_string(NeighbourPrediction v) { return v == NeighbourPrediction::kPlan ? "plan" : "first_input"; }
-const char* to_string(ReferenceKind v) { return v == ReferenceKind::kDynamic ? "dynamic" : "predefined"; }
-const char* to_string(DistanceForm v) { return v == DistanceForm::kPerStep ? "per_step" : "averaged"; }
-const char* to_string(Plane v) { return v == Plane::kXY ? "xy" : "xyz"; }
-const char* to_string(ConstraintMode v) {
-  switch (v) {
-    case ConstraintMode::kNone: return "none";
-    case ConstraintMode::kHard: return "hard";
-    case ConstraintMode::kSoft: return "soft";
-    case ConstraintMode::kBoth: return "both";
-  }
-  return "?";
+namespace {
+
+using fields::Field;
+using fields::Kind;
+using fields::Range;
+using S = ControllerSettings;
+
+// Choice names in enum declaration order (fields::Kind::kChoice stores the index).
+constexpr std::string_view kFormulations[] = {"robust", "paper"};
+constexpr std::string_view kArchitectures[] = {"distributed", "decentralized"};
+constexpr std::string_view kPredictions[] = {"plan", "first_input"};
+constexpr std::string_view kReferences[] = {"dynamic", "predefined"};
+constexpr std::string_view kModes[] = {"none", "hard", "soft", "both"};
+constexpr std::string_view kForms[] = {"per_step", "averaged"};
+constexpr std::string_view kPlanes[] = {"xy", "xyz"};
+
+template <class E, size_t N>
+const char* name_of(E v, const std::string_view (&names)[N]) {
+  const auto i = static_cast<size_t>(v);
+  return i < N ? names[i].data() : "?";
 }
+
+constexpr fields::IntRange kHorizon{1, kMaxHorizon};
+constexpr fields::IntRange kCapacity{0, 100000};
+constexpr Range kNegative{-fields::kInf, 0.0, false, true};  // (-inf, 0)
+
+// The key is the member's path; the member is s.<path>.
+#define FMPC_KEY(m) .key = #m, .member = #m
+#define FMPC_REF(m) .ref = [](S & s) { return fields::ref(s.m); }
+
+const Field<S> kFields[] = {
+    {.info = {FMPC_KEY(formulation), .kind = Kind::kChoice,
+              .doc = "the paper's formulation or ours (docs/controller.md); sets the defaults marked (paper: ...)",
+              .flags = fields::kFirst, .choices = kFormulations},
+     FMPC_REF(formulation),
+     .on_set = [](S& s) { s.apply_formulation_defaults(s.formulation); }},
+    {.info = {FMPC_KEY(architecture), .kind = Kind::kChoice, .doc = "Sec. 4.1.1: share plans, or positions only",
+              .choices = kArchitectures},
+     FMPC_REF(architecture)},
+    {.info = {FMPC_KEY(neighbour_prediction), .kind = Kind::kChoice,
+              .doc = "how a neighbour's message predicts it: its whole plan, or its first input held (Eq. 13)",
+              .choices = kPredictions},
+     FMPC_REF(neighbour_prediction)},
+    {.info = {FMPC_KEY(reference), .kind = Kind::kChoice, .doc = "Eq. 11 (dynamic) or Eq. 33 (predefined)",
+              .choices = kReferences},
+     FMPC_REF(reference)},
+    {.info = {.key = "dt", .member = "period", .kind = Kind::kNumber, .unit = "s", .doc = "control period T (Eq. 6)",
+              .flags = fields::kTopLevel, .range = fields::kPositive},
+     FMPC_REF(period)},
+    {.info = {FMPC_KEY(prediction_horizon), .kind = Kind::kInteger, .doc = "Hp, in control periods", .ints = kHorizon},
+     FMPC_REF(prediction_horizon)},
+    {.info = {FMPC_KEY(control_horizon), .kind = Kind::kInteger, .doc = "Hu <= Hp, in control periods", .ints = kHorizon},
+     FMPC_REF(control_horizon)},
+    {.info = {FMPC_KEY(first_penalized_step), .kind = Kind::kInteger, .doc = "Hw <= Hp: first step of the tracking cost",
+              .ints = kHorizon},
+     FMPC_REF(first_penalized_step)},
+    {.info = {FMPC_KEY(consensus_weight), .kind = Kind::kMapping,
+              .doc = "lambda (Eq. 7), or the adaptive lambda of Eq. 34; a number sets min = max",
+              .flags = fields::kScalarForm}},
+    {.info = {FMPC_KEY(consensus_weight.min), .kind = Kind::kNumber, .doc = "lambda_min (Eq. 34)",
+              .flags = fields::kRequired, .range = fields::kPositive},
+     FMPC_REF(consensus_weight.min)},
+    {.info = {FMPC_KEY(consensus_weight.max), .kind = Kind::kNumber, .doc = "lambda_max >= lambda_min",
+              .flags = fields::kRequired, .range = fields::kPositive},
+     FMPC_REF(consensus_weight.max)},
+    {.info = {FMPC_KEY(consensus_weight.error_threshold), .kind = Kind::kNumber, .unit = "m",
+              .doc = "e_r of Eq. 34, > 0 when min != max (unused otherwise)", .range = fields::kNonNegative},
+     FMPC_REF(consensus_weight.error_threshold)},
+    {.info = {FMPC_KEY(control_weight), .kind = Kind::kNumber, .doc = "gamma (Eq. 7)", .range = fields::kNonNegative},
+     FMPC_REF(control_weight)},
+    {.info = {.key = "velocity_limit", .member = "velocity_min, velocity_max", .kind = Kind::kBounds, .unit = "m/s",
+              .doc = "velocity bounds (A.13), the same on x, y and z", .range = fields::kPositive},
+     .ref = [](S& s) { return fields::ref(s.velocity_min, s.velocity_max); }},
+    {.info = {.key = "acceleration_limit", .member = "acceleration_min, acceleration_max", .kind = Kind::kBounds,
+              .unit = "m/s^2",
+              .doc = "input-rate limit, the same on x, y and z: a_min T <= u(k+s) - u(k+s-1) <= a_max T for s = 0..Hu-1, "
+                     "u(k-1) the command applied last step (0 at the first); docs/controller.md",
+              .flags = fields::kOffWhenInfinite, .range = fields::kPositive, .min_range = kNegative,
+              .max_range = fields::kPositive, .default_text = "off"},
+     .ref = [](S& s) { return fields::ref(s.acceleration_min, s.acceleration_max); }},
+    {.info = {FMPC_KEY(collision), .kind = Kind::kMapping, .doc = "collision avoidance (Sec. 3.2)"}},
+    {.info = {FMPC_KEY(collision.constraints), .kind = Kind::kChoice,
+              .doc = "hard constraints (Eq. 24-25), soft potential terms (Eq. 26-28), both or none", .choices = kModes},
+     FMPC_REF(collision.constraints)},
+    {.info = {FMPC_KEY(collision.safety_distance), .kind = Kind::kNumber, .unit = "m", .doc = "D: the smallest distance kept",
+              .range = fields::kPositive},
+     FMPC_REF(collision.safety_distance)},
+    {.info = {FMPC_KEY(collision.gain), .kind = Kind::kNumber, .doc = "k_d (Eq. 26)", .range = fields::kPositive},
+     FMPC_REF(collision.gain)},
+    {.info = {FMPC_KEY(collision.plane), .kind = Kind::kChoice,
+              .doc = "xy: the others are vertical cylinders (Sec. 4); also the plane of every collision metric",
+              .choices = kPlanes},
+     FMPC_REF(collision.plane)},
+    {.info = {FMPC_KEY(collision.sensing_radius), .kind = Kind::kNumber, .unit = "m",
+              .doc = "other quadcopters (and obstacles) within it are sensed and avoided",
+              .range = fields::kPositiveOrInfinite},
+     FMPC_REF(collision.sensing_radius)},
+    {.info = {FMPC_KEY(collision.form), .kind = Kind::kChoice,
+              .doc = "per_step: at every step of the horizon; averaged: the horizon average (Eq. 19-25)", .choices = kForms},
+     FMPC_REF(collision.form)},
+    {.info = {FMPC_KEY(collision.soft_range), .kind = Kind::kNumber, .unit = "m",
+              .doc = "the soft term acts within D + soft_range only", .range = fields::kPositiveOrInfinite},
+     FMPC_REF(collision.soft_range)},
+    {.info = {FMPC_KEY(collision.margin), .kind = Kind::kNumber, .unit = "m",
+              .doc = "added to D in the hard constraints (a buffer for noise)", .range = fields::kNonNegative},
+     FMPC_REF(collision.margin)},
+    {.info = {FMPC_KEY(connectivity), .kind = Kind::kMapping, .doc = "connectivity maintenance (Sec. 3.3)"}},
+    {.info = {FMPC_KEY(connectivity.constraints), .kind = Kind::kChoice,
+              .doc = "hard constraints (Eq. 29), soft potential terms (Eq. 30-32), both or none", .choices = kModes},
+     FMPC_REF(connectivity.constraints)},
+    {.info = {FMPC_KEY(connectivity.max_distance), .kind = Kind::kNumber, .unit = "m",
+              .doc = "E > D: the largest distance a link keeps", .range = fields::kPositive},
+     FMPC_REF(connectivity.max_distance)},
+    {.info = {FMPC_KEY(connectivity.gain), .kind = Kind::kNumber, .doc = "k_c (Eq. 30)", .range = fields::kPositive},
+     FMPC_REF(connectivity.gain)},
+    {.info = {FMPC_KEY(connectivity.form), .kind = Kind::kChoice,
+              .doc = "per_step: at every step of the horizon; averaged: the horizon average (Eq. 29)", .choices = kForms},
+     FMPC_REF(connectivity.form)},
+    {.info = {FMPC_KEY(connectivity.soft_range), .kind = Kind::kNumber, .unit = "m",
+              .doc = "the soft term acts beyond E - soft_range only", .range = fields::kPositiveOrInfinite},
+     FMPC_REF(connectivity.soft_range)},
+    {.info = {FMPC_KEY(workspace), .kind = Kind::kMapping, .doc = "a box of hard position bounds"}},
+    {.info = {FMPC_KEY(workspace.enabled), .kind = Kind::kFlag, .doc = "the bounds are on",
+              .flags = fields::kOnWhenGiven, .default_text = "false; true when `workspace` is given"},
+     FMPC_REF(workspace.enabled)},
+    {.info = {FMPC_KEY(workspace.min), .kind = Kind::kVector, .unit = "m", .doc = "lower corner, < max",
+              .flags = fields::kRequired, .default_text = "**required** while enabled"},
+     FMPC_REF(workspace.min), .active = [](const S& s) { return s.workspace.enabled; }},
+    {.info = {FMPC_KEY(workspace.max), .kind = Kind::kVector, .unit = "m", .doc = "upper corner",
+              .flags = fields::kRequired, .default_text = "**required** while enabled"},
+     FMPC_REF(workspace.max), .active = [](const S& s) { return s.workspace.enabled; }},
+    {.info = {FMPC_KEY(deadlock), .kind = Kind::kMapping, .doc = "right-hand-rule deadlock breaking", .flags = fields::kExtra}},
+    {.info = {FMPC_KEY(deadlock.enabled), .kind = Kind::kFlag, .doc = "deadlock breaking on", .flags = fields::kExtra},
+     FMPC_REF(deadlock.enabled)},
+    {.info = {FMPC_KEY(deadlock.shift), .kind = Kind::kNumber,
+              .doc = "fraction of the distance to the reference shifted to the right", .flags = fields::kExtra,
+              .range = fields::kNonNegative},
+     FMPC_REF(deadlock.shift)},
+    {.info = {FMPC_KEY(deadlock.activation_range), .kind = Kind::kNumber, .unit = "m",
+              .doc = "active while another quadcopter is within D + this", .flags = fields::kExtra,
+              .range = fields::kNonNegative},
+     FMPC_REF(deadlock.activation_range)},
+    {.info = {FMPC_KEY(deadlock.error_threshold), .kind = Kind::kNumber, .unit = "m",
+              .doc = "and while the formation error exceeds this", .flags = fields::kExtra, .range = fields::kNonNegative},
+     FMPC_REF(deadlock.error_threshold)},
+    {.info = {FMPC_KEY(max_neighbours), .kind = Kind::kInteger, .doc = "capacity: graph neighbours",
+              .flags = fields::kExtra, .ints = kCapacity},
+     FMPC_REF(max_neighbours)},
+    {.info = {FMPC_KEY(max_sensed), .kind = Kind::kInteger,
+              .doc = "capacity: other quadcopters avoided, nearest first (neighbours included)", .flags = fields::kExtra,
+              .ints = kCapacity},
+     FMPC_REF(max_sensed)},
+    {.info = {FMPC_KEY(max_obstacles), .kind = Kind::kInteger, .doc = "capacity: obstacles considered per step, nearest first",
+              .flags = fields::kExtra, .ints = kCapacity},
+     FMPC_REF(max_obstacles)},
+    {.info = {FMPC_KEY(fast_path), .kind = Kind::kFlag,
+              .doc = "the exact speed-ups: skip the solver when the unconstrained optimum is feasible, screen far rows; "
+                     "false: every row to the solver every step",
+              .flags = fields::kExtra},
+     FMPC_REF(fast_path)},
+};
+
+#undef FMPC_KEY
+#undef FMPC_REF
+
+std::string num(double v) { return fields::number_text(v); }
+
+//! Hu and Hw count steps of the prediction horizon.
+std::string within_prediction_horizon(int steps, const S& s) {
+  return steps <= s.prediction_horizon ? std::string()
+                                       : std::to_string(steps) + " must not exceed controller.prediction_horizon (" +
+                                             std::to_string(s.prediction_horizon) + ")";
+}
+
+const fields::Relation<S> kRelations[] = {
+    {"control_horizon", [](const S& s) { return within_prediction_horizon(s.control_horizon, s); }},
+    {"first_penalized_step", [](const S& s) { return within_prediction_horizon(s.first_penalized_step, s); }},
+    {"consensus_weight.max",
+     [](const S& s) {
+       const auto& w = s.consensus_weight;
+       return w.max >= w.min ? std::string() : num(w.max) + " must not be less than min (" + num(w.min) + ")";
+     }},
+    {"consensus_weight",
+     [](const S& s) {  // Eq. 34 divides by e_r
+       const auto& w = s.consensus_weight;
+       return w.max == w.min || w.error_threshold > 0.0 ? std::string()
+                                                        : std::string("error_threshold (> 0) is required when min != max (Eq. 34)");
+     }},
+    {"connectivity.max_distance",
+     [](const S& s) {
+       return s.connectivity.max_distance > s.collision.safety_distance
+                  ? std::string()
+                  : num(s.connectivity.max_distance) + " must be greater than controller.collision.safety_distance (" +
+                        num(s.collision.safety_distance) + ")";
+     }},
+    {"workspace.min",
+     [](const S& s) {
+       if (!s.workspace.enabled) return std::string();
+       for (int a = 0; a < 3; ++a)
+         if (!(s.workspace.min[a] < s.workspace.max[a]))
+           return num(s.workspace.min[a]) + " must be less than controller.workspace.max (" + num(s.workspace.max[a]) +
+                  ") on axis " + "xyz"[a];
+       return std::string();
+     }},
+};
+
+}  // namespace
+
+std::span<const fields::Field<ControllerSettings>> controller_fields() { return kFields; }
+std::span<const fields::Relation<ControllerSettings>> controller_relations() { return kRelations; }
+
+const fields::Field<ControllerSettings>& controller_field(std::string_view key) {
+  for (const auto& f : kFields)
+    if (f.info.key == key) return f;
+  throw std::out_of_range("controller_field: no key '" + std::string(key) + "'");
+}
+
+const char* to_string(Formulation v) { return name_of(v, kFormulations); }
+const char* to_string(Architecture v) { return name_of(v, kArchitectures); }
+const char* to_string(NeighbourPrediction v) { return name_of(v, kPredictions); }
+const char* to_string(ReferenceKind v) { return name_of(v, kReferences); }
+const char* to_string(DistanceForm v) { return name_of(v, kForms); }
+const char* to_string(Plane v) { return name_of(v, kPlanes); }
+const char* to_string(ConstraintMode v) { return name_of(v, kModes); }
 
 void ControllerSettings::apply_formulation_defaults(Formulation f) {
   formulation = f;
@@ -35,83 +246,7 @@ void ControllerSettings::apply_formulation_defaults(Formulation f) {
   deadlock.enabled = robust;
 }
 
-namespace {
-[[noreturn]] void fail(const std::string& field, double value, const std::string& problem) {
-  std::ostringstream s;
-  s << "controller." << field << ": " << value << " " << problem;
-  throw std::invalid_argument(s.str());
-}
-void finite(const std::string& field, double v) {
-  if (!std::isfinite(v)) fail(field, v, "must be finite");
-}
-void positive(const std::string& field, double v) {
-  finite(field, v);
-  if (!(v > 0.0)) fail(field, v, "must be greater than 0");
-}
-void non_negative(const std::string& field, double v) {
-  finite(field, v);
-  if (!(v >= 0.0)) fail(field, v, "must not be negative");
-}
-}  // namespace
-
-void ControllerSettings::validate() const {
-  positive("dt", period);
-  if (prediction_horizon < 1 || prediction_horizon > 50)
-    fail("prediction_horizon", prediction_horizon, "must be in [1, 50]");
-  if (control_horizon < 1 || control_horizon > prediction_horizon)
-    fail("control_horizon", control_horizon,
-         "must be in [1, prediction_horizon (" + std::to_string(prediction_horizon) + ")]");
-  if (first_penalized_step < 1 || first_penalized_step > prediction_horizon)
-    fail("first_penalized_step", first_penalized_step,
-         "must be in [1, prediction_horizon (" + std::to_string(prediction_horizon) + ")]");
-  positive("consensus_weight.min", consensus_weight.min);
-  positive("consensus_weight.max", consensus_weight.max);
-  if (consensus_weight.max < consensus_weight.min)
-    fail("consensus_weight.max", consensus_weight.max, "must not be less than consensus_weight.min");
-  if (consensus_weight.max != consensus_weight.min) positive("consensus_weight.error_threshold", consensus_weight.error_threshold);
-  non_negative("control_weight", control_weight);
-  for (int a = 0; a < 3; ++a) {
-    finite("velocity_limit", velocity_min[a]);
-    finite("velocity_limit", velocity_max[a]);
-    if (!(velocity_min[a] < velocity_max[a]))
-      fail("velocity_limit", velocity_min[a], "(minimum) must be less than the maximum " + std::to_string(velocity_max[a]));
-  }
-  for (int a = 0; a < 3; ++a) {
-    // Infinite means no limit on that axis and direction; a finite bound must leave u(k-1) feasible.
-    if (std::isnan(acceleration_max[a]) || !(acceleration_max[a] > 0.0))
-      fail("acceleration_limit", acceleration_max[a], "(maximum) must be greater than 0");
-    if (std::isnan(acceleration_min[a]) || !(acceleration_min[a] < 0.0))
-      fail("acceleration_limit", acceleration_min[a], "(minimum) must be less than 0");
-  }
-  positive("collision.safety_distance", collision.safety_distance);
-  positive("collision.gain", collision.gain);
-  if (!(collision.sensing_radius > 0.0) || std::isnan(collision.sensing_radius))
-    fail("collision.sensing_radius", collision.sensing_radius, "must be greater than 0");
-  if (!(collision.soft_range > 0.0) || std::isnan(collision.soft_range))
-    fail("collision.soft_range", collision.soft_range, "must be greater than 0");
-  non_negative("collision.margin", collision.margin);
-  positive("connectivity.max_distance", connectivity.max_distance);
-  if (!(connectivity.max_distance > collision.safety_distance))
-    fail("connectivity.max_distance", connectivity.max_distance,
-         "must be greater than controller.collision.safety_distance (" + std::to_string(collision.safety_distance) + ")");
-  positive("connectivity.gain", connectivity.gain);
-  if (!(connectivity.soft_range > 0.0) || std::isnan(connectivity.soft_range))
-    fail("connectivity.soft_range", connectivity.soft_range, "must be greater than 0");
-  if (workspace.enabled) {
-    for (int a = 0; a < 3; ++a) {
-      finite("workspace.min", workspace.min[a]);
-      finite("workspace.max", workspace.max[a]);
-      if (!(workspace.min[a] < workspace.max[a]))
-        fail("workspace.min", workspace.min[a], "must be less than workspace.max " + std::to_string(workspace.max[a]));
-    }
-  }
-  non_negative("deadlock.shift", deadlock.shift);
-  non_negative("deadlock.activation_range", deadlock.activation_range);
-  non_negative("deadlock.error_threshold", deadlock.error_threshold);
-  if (max_neighbours < 0) fail("max_neighbours", max_neighbours, "must not be negative");
-  if (max_sensed < 0) fail("max_sensed", max_sensed, "must not be negative");
-  if (max_obstacles < 0) fail("max_obstacles", max_obstacles, "must not be negative");
-}
+void ControllerSettings::validate() const { fields::check<S>(kFields, kRelations, *this, "controller."); }
 
 bool ControllerSettings::rate_limited() const {
   return acceleration_min.array().isFinite().any() || acceleration_max.array().isFinite().any();

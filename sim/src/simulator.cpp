@@ -272,7 +272,7 @@ struct Simulator::Impl {
 Simulator::Simulator(const Scenario& scenario, SimulatorOptions options)
     : impl_(std::make_unique<Impl>(scenario, options)) {
   auto& m = *impl_;
-  validate_scenario(m.sc);
+  if (m.opt.check_scenario) validate_scenario(m.sc);
   m.plant = make_plant(m.sc);
   const int n = m.n();
   const auto& cs = m.sc.controller;

@@ -9,11 +9,9 @@
 namespace fmpc::sim::detail {
 
 std::string format_number(double v) {
-  if (std::isnan(v)) return ".nan";
+  if (std::isnan(v)) return ".nan";  // YAML's spellings of the special values
   if (std::isinf(v)) return v > 0 ? ".inf" : "-.inf";
-  char buf[64];
-  const auto r = std::to_chars(buf, buf + sizeof buf, v);
-  return std::string(buf, r.ptr);
+  return fields::number_text(v);
 }
 
 int edit_distance(std::string_view a, std::string_view b) {

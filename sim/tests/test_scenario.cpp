@@ -1,9 +1,14 @@
 // Scenario loader: every bad-input case of issue 3 section 3 with the message it must give, the
 // spanning-tree check in both directions, the formulation defaults and the writer round trip.
 #include <fmpc/sim/scenario.hpp>
+#include <fmpc/sim/scenario_keys.hpp>
 
 #include <gtest/gtest.h>
+#include <yaml-cpp/yaml.h>
 
+#include <cmath>
+#include <fstream>
+#include <sstream>
 #include <string>
 
 namespace fmpc::sim {
@@ -299,6 +304,112 @@ success: {formation_tolerance: 0.07, stop_when_settled: true}
   EXPECT_EQ(b.controller.acceleration_max, a.controller.acceleration_max);
   EXPECT_TRUE(b.success.stop_when_settled);
   EXPECT_EQ(b.seed, a.seed);
+}
+
+
+// ---- the key list -------------------------------------------------------------------------------
+
+//! kBase, every key explicit, with the key at `path` ("controller.collision.margin") set to `value`.
+std::string with_key(const std::string& path, const std::string& value) {
+  YAML::Node root = YAML::Load(write_scenario(parse_scenario(kBase, "t.yaml")));
+  YAML::Node node = root;
+  std::vector<YAML::Node> chain{root};
+  std::stringstream parts(path);
+  std::vector<std::string> names;
+  for (std::string part; std::getline(parts, part, '.');) names.push_back(part);
+  for (size_t i = 0; i + 1 < names.size(); ++i) {
+    YAML::Node next = chain.back()[names[i]];
+    if (!next.IsMap()) next = YAML::Node(YAML::NodeType::Map);
+    chain.back()[names[i]] = next;
+    chain.push_back(next);
+  }
+  chain.back()[names.back()] = YAML::Load(value);
+  YAML::Emitter e;
+  e << root;
+  return e.c_str();
+}
+
+//! Values just outside a key's range (none if it has no finite end).
+std::vector<std::string> outside(const fields::Info& info) {
+  std::vector<std::string> v;
+  auto text = [](double x) {
+    std::ostringstream s;
+    s.precision(17);
+    s << x;
+    return s.str();
+  };
+  if (info.kind == fields::Kind::kNumber) {
+    if (std::isfinite(info.range.lo)) v.push_back(text(info.range.lo_open ? info.range.lo : info.range.lo - 1.0));
+    if (std::isfinite(info.range.hi)) v.push_back(text(info.range.hi_open ? info.range.hi : info.range.hi + 1.0));
+  } else if (info.kind == fields::Kind::kInteger) {
+    if (info.ints.lo > std::numeric_limits<long long>::min()) v.push_back(std::to_string(info.ints.lo - 1));
+    if (info.ints.hi < std::numeric_limits<long long>::max()) v.push_back(std::to_string(info.ints.hi + 1));
+  }
+  return v;
+}
+
+// Every number key's range holds where a file's value enters (the reader) and where a scenario
+// built in code does (validate_scenario): a value just outside fails in both, naming the key.
+TEST(ScenarioKeys, EveryRangeIsCheckedWhereTheValueEnters) {
+  int checked = 0;
+  for (const ScenarioKey& k : scenario_keys()) {
+    for (const std::string& bad : outside(*k.info)) {
+      const std::string msg = error_of(with_key(k.path, bad));
+      EXPECT_EQ(msg.rfind("t.yaml: " + k.path + ": ", 0), 0u) << k.path << " = " << bad << ": '" << msg << "'";
+      Scenario s = parse_scenario(kBase, "t.yaml");
+      const fields::Ref m = k.ref(s);
+      if (auto* d = std::get_if<double*>(&m)) **d = std::stod(bad);
+      if (auto* i = std::get_if<fields::IntRef>(&m)) i->set(i->member, std::stoll(bad));
+      try {
+        validate_scenario(s);
+        ADD_FAILURE() << k.path << " = " << bad << " accepted in code";
+      } catch (const ScenarioError& e) {
+        EXPECT_EQ(std::string(e.what()).rfind("t.yaml: " + k.path + ": ", 0), 0u) << e.what();
+      }
+      ++checked;
+    }
+  }
+  EXPECT_GE(checked, 30) << "the key list lost its ranges";
+}
+
+// ControllerSettings::validate() (settings built in code) and the scenario reader check the same
+// table: every controller key outside its range fails validate() too, named controller.<key>.
+TEST(ScenarioKeys, ControllerValidateUsesTheSameRanges) {
+  for (const auto& f : controller_fields())
+    for (const std::string& bad : outside(f.info)) {
+      ControllerSettings c;
+      const fields::Ref m = f.ref(c);
+      if (auto* d = std::get_if<double*>(&m)) **d = std::stod(bad);
+      if (auto* i = std::get_if<fields::IntRef>(&m)) i->set(i->member, std::stoll(bad));
+      try {
+        c.validate();
+        ADD_FAILURE() << f.info.key << " = " << bad << " accepted";
+      } catch (const std::invalid_argument& e) {
+        EXPECT_EQ(std::string(e.what()).rfind("controller." + std::string(f.info.key) + ": ", 0), 0u) << e.what();
+      }
+    }
+}
+
+TEST(ScenarioKeys, EveryKeyIsWrittenAndReadBack) {
+  const Scenario a = parse_scenario(kBase, "t.yaml");
+  const YAML::Node written = YAML::Load(write_scenario(a));
+  for (const ScenarioKey& k : scenario_keys()) {
+    if (k.path == "controller.acceleration_limit") continue;  // off: not written
+    YAML::Node n = written;
+    std::stringstream parts(k.path);
+    for (std::string part; std::getline(parts, part, '.');) n.reset(n[part]);
+    EXPECT_TRUE(n.IsDefined()) << k.path << " is not written";
+  }
+}
+
+// docs/scenario.md's key tables are made from the key list (fmpc keys --update docs/scenario.md).
+TEST(ScenarioKeys, DocsTablesAreTheKeyList) {
+  std::ifstream f(std::string(FMPC_SOURCE_DIR) + "/docs/scenario.md");
+  ASSERT_TRUE(f) << "docs/scenario.md not found";
+  std::stringstream text;
+  text << f.rdbuf();
+  EXPECT_EQ(with_key_tables(text.str()), text.str())
+      << "docs/scenario.md's key tables differ from scenario_keys(): run `fmpc keys --update docs/scenario.md`";
 }
 
 }  // namespace

@@ -1,6 +1,10 @@
 // Settings of one quadcopter's controller. Defaults are the robust formulation (our default);
-// apply_formulation_defaults(kPaper) gives the paper's. validate() names the field and the value.
+// apply_formulation_defaults(kPaper) gives the paper's. controller_fields() is their one field
+// list (key, member, kind, range, unit, meaning): scenario files, their writer, the docs' key
+// table and validate() all read it. validate() names the field and the value.
 #pragma once
+
+#include <fmpc/mpc/fields.hpp>
 
 #include <Eigen/Core>
 #include <limits>
@@ -86,11 +90,20 @@ struct ControllerSettings {
   //! Sets the formulation and the defaults that follow from it (prediction, forms, ranges, margin,
   //! deadlock breaking). Keys set explicitly afterwards override them.
   void apply_formulation_defaults(Formulation f);
-  //! Throws std::invalid_argument("controller.<field>: <value> <problem>").
+  //! For settings built in code: every key of controller_fields() and every relation of
+  //! controller_relations(). Throws std::invalid_argument("controller.<key>: <value> <problem>").
   void validate() const;
   //! True if any acceleration bound is finite (the rate rows exist).
   bool rate_limited() const;
 };
+
+//! Every key of the settings, in the order files are written: its path below `controller.` in a
+//! scenario file (kTopLevel: at the file's top level), member, kind, range, unit and meaning.
+std::span<const fields::Field<ControllerSettings>> controller_fields();
+//! The rules across keys (Hu <= Hp, Hw <= Hp, lambda_min <= lambda_max, E > D, the workspace box).
+std::span<const fields::Relation<ControllerSettings>> controller_relations();
+//! The entry of `key` ("collision.margin"); throws std::out_of_range if there is none.
+const fields::Field<ControllerSettings>& controller_field(std::string_view key);
 
 const char* to_string(Formulation);
 const char* to_string(Architecture);

@@ -3,7 +3,8 @@
 //
 // A Scenario is everything one run needs: quadcopters, formation, graph, obstacles, controller
 // settings, noise and the success criterion. It is a plain value (copy it, edit it, run it);
-// load_scenario() reads the YAML format of docs/scenario.md and write_scenario() writes it back.
+// load_scenario() reads the YAML format of docs/scenario.md and write_scenario() writes it back,
+// both along the one key list of scenario_keys.hpp.
 #pragma once
 
 #include <fmpc/mpc/obstacle.hpp>
@@ -52,7 +53,7 @@ struct Scenario {
   std::string name;
   std::string source;         //!< file it was read from (for messages); "" if built in code
   std::uint64_t seed = 1;
-  double dt = 0.1;            //!< T [s] (Eq. 6); also controller.period
+  double dt = 0.1;            //!< T [s] (Eq. 6); the key dt sets controller.period with it
   double duration = 30.0;     //!< [s] simulated time limit
   std::vector<AgentSpec> agents;  //!< index = quadcopter id
   //! (n x n) adjacency(i, j) = 1: i receives from j (j in N_i). Zero diagonal. Has a spanning tree.
@@ -74,12 +75,14 @@ struct Scenario {
   bool planar() const { return controller.collision.plane == Plane::kXY; }
 };
 
-//! Reads and validates a scenario file. Throws ScenarioError.
-Scenario load_scenario(const std::string& path);
+//! Reads and checks a scenario file: every key as it is read, then what needs the whole scenario
+//! (once; validate_scenario need not run again). Throws ScenarioError. `warnings` (if given)
+//! receives the warnings, one line each.
+Scenario load_scenario(const std::string& path, std::vector<std::string>* warnings = nullptr);
 //! Parses scenario text; `filename` only names the source in messages. Throws ScenarioError.
-Scenario parse_scenario(const std::string& text, const std::string& filename);
-//! Checks a scenario built or edited in code (what the loader checks after parsing). Throws
-//! ScenarioError. Returns warnings (empty if none), one line each.
+Scenario parse_scenario(const std::string& text, const std::string& filename, std::vector<std::string>* warnings = nullptr);
+//! Checks a scenario built or edited in code: every key as the reader checks a file's, then what
+//! needs the whole scenario. Throws ScenarioError. Returns warnings (empty if none), one line each.
 std::vector<std::string> validate_scenario(const Scenario& scenario);
 //! The scenario as YAML with every key explicit (resolved defaults), readable by parse_scenario.
 std::string write_scenario(const Scenario& scenario);

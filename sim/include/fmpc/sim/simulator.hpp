@@ -30,11 +30,15 @@ struct SimulatorOptions {
   std::function<void(int agent, const StepInput& input)> observer;
   //! Receives every QP the controllers form (fmpc run --dump-qp); not owned; null = none.
   QpSink* qp_sink = nullptr;
+  //! true: the constructor checks the scenario (validate_scenario), as one built or edited in code
+  //! needs. false: the caller has, or load_scenario has, so its values are not checked twice.
+  bool check_scenario = true;
 };
 
 class Simulator {
  public:
-  //! Builds one controller per controlled quadcopter (setup allocates). Throws ScenarioError.
+  //! Builds one controller per controlled quadcopter (setup allocates). Throws ScenarioError
+  //! (options.check_scenario: an invalid scenario).
   explicit Simulator(const Scenario& scenario, SimulatorOptions options = {});
   ~Simulator();
   Simulator(const Simulator&) = delete;
