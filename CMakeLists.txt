@@ -2,6 +2,7 @@
 # Components, dependencies pointing one way (a <- b: b uses a):
 #   qp (dense QP solver) <- mpc (controller of one quadcopter) <- sim (scenarios, simulator,
 #   metrics) <- net (one process per quadcopter over Cyclone DDS) <- apps (the fmpc command)
+#   sim <- view (the browser replay of a run folder) <- apps
 #   dyn (MuJoCo rigid bodies; Eigen and MuJoCo only, a leaf) <- sim, when FMPC_WITH_MUJOCO
 #   bench (Google Benchmark programs) uses qp, mpc, dyn and sim
 # qp_io (qp/: the JSON-lines QP format) is used by sim and apps. testing/ holds support for the
@@ -14,6 +15,7 @@ option(FMPC_BUILD_BENCHMARKS "Build the benchmark programs" ON)
 option(FMPC_WARNINGS_AS_ERRORS "Treat compiler warnings as errors (on in CI)" OFF)
 option(FMPC_WITH_DDS "Build the Cyclone DDS runtime (net/)" ON)
 option(FMPC_WITH_MUJOCO "Build the MuJoCo rigid-body vehicles (dyn/)" ON)
+option(FMPC_WITH_VIEWER "Build the browser replay (view/, fmpc view; needs node and viewer/node_modules)" ON)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
@@ -51,7 +53,7 @@ function(fmpc_add_gtest name)
 endfunction()
 
 # Components in dependency order; a folder that does not exist yet is skipped.
-foreach(component testing qp mpc dyn sim net apps bench)
+foreach(component testing qp mpc dyn sim net view apps bench)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
   endif()

@@ -402,14 +402,14 @@ TEST(ScenarioKeys, EveryKeyIsWrittenAndReadBack) {
   }
 }
 
-// docs/scenario.md's key tables are made from the key list (fmpc keys --update docs/scenario.md).
+// docs/scenario.md's key tables are made from the key list (fmpc schema --update docs/scenario.md).
 TEST(ScenarioKeys, DocsTablesAreTheKeyList) {
   std::ifstream f(std::string(FMPC_SOURCE_DIR) + "/docs/scenario.md");
   ASSERT_TRUE(f) << "docs/scenario.md not found";
   std::stringstream text;
   text << f.rdbuf();
   EXPECT_EQ(with_key_tables(text.str()), text.str())
-      << "docs/scenario.md's key tables differ from scenario_keys(): run `fmpc keys --update docs/scenario.md`";
+      << "docs/scenario.md's key tables differ from scenario_keys(): run `fmpc schema --update docs/scenario.md`";
 }
 
 }  // namespace
