@@ -1,4 +1,4 @@
-add_library(fmpc_mpc src/settings.cpp src/obstacle.cpp src/terms.cpp src/polygon.cpp 
+add_library(fmpc_mpc src/fields.cpp src/settings.cpp src/obstacle.cpp src/terms.cpp src/polygon.cpp 
             src/controller/model.cpp src/controller/step.cpp src/controller/neighbours.cpp src/controller/rows.cpp
             src/controller/step_rows.cpp src/controller/separation.cpp src/controller/obstacle.cpp
             src/controller/workspace.cpp src/controller/connectivity.cpp src/controller/averaged.cpp
