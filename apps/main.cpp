@@ -13,6 +13,7 @@ constexpr const char* kUsage =
     "usage: fmpc <command> [arguments]\n"
     "  run SCENARIO [--out DIR] [--plot] [--view]     fly a scenario, write trajectory.csv and summary.json\n"
     "  validate SCENARIO                              check a scenario file\n"
+    "  schema [scenario|controller] [--update FILE]   every scenario key (markdown); --update: the tables in FILE\n"
     "  plot DIR                                       figures of a finished run\n"
     "  view DIR [--out FILE]                          the run as a 3-D replay in one HTML file\n"
     "  experiment NAME [--runs N] [--jobs J] [--out DIR]   the paper's experiments (table1, horizon, reference)\n"
@@ -26,6 +27,7 @@ int dispatch(const std::string& command, const fmpc::app::Args& rest) {
   using namespace fmpc::app;
   if (command == "run") return cmd_run(rest);
   if (command == "validate") return cmd_validate(rest);
+  if (command == "schema") return cmd_schema(rest);
   if (command == "plot") return cmd_plot(rest);
   if (command == "view") return cmd_view(rest);
   if (command == "experiment") return cmd_experiment(rest);
