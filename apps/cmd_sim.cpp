@@ -1,5 +1,6 @@
 // fmpc run / validate / plot / experiment / bench swarm: the simulator's subcommands (sim/).
 #include "args.hpp"
+#include "progress.hpp"
 #include "commands.hpp"
 
 #include <fmpc/sim/experiment.hpp>
@@ -182,10 +183,11 @@ int cmd_plot(const Args& args) {
 }
 
 int cmd_experiment(const Args& args) {
+  if (!args.empty() && args[0] == "swap") return cmd_experiment_swap(Args(args.begin() + 1, args.end()));
   const ArgParser p(args, {"--runs", "--jobs", "--out", "--formulation", "--agents"}, {});
-  const std::string name = one_positional(p, "experiment name (table1, horizon, reference)");
+  const std::string name = one_positional(p, "experiment name (table1, horizon, reference, swap)");
   if (name != "table1" && name != "horizon" && name != "reference")
-    throw std::invalid_argument("unknown experiment '" + name + "' (table1, horizon, reference)");
+    throw std::invalid_argument("unknown experiment '" + name + "' (table1, horizon, reference, swap)");
   sim::ExperimentOptions o;
   o.runs = static_cast<int>(p.integer("--runs", 0));
   if (p.value("--runs") && o.runs < 1) throw std::invalid_argument("option --runs: must be at least 1");
@@ -211,32 +213,23 @@ int cmd_experiment(const Args& args) {
       o.agents.push_back(std::stoi(item));
     }
   }
-  const bool tty = isatty(fileno(stderr));
-  const auto start = std::chrono::steady_clock::now();
-  int last_shown = -1;
-  o.progress = [&](int done, int total) {
-    if (!tty) return;
-    const int permille = static_cast<int>(1000LL * done / total);
-    if (permille == last_shown && done != total) return;
-    last_shown = permille;
-    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    const int width = 40, filled = width * done / total;
-    std::fprintf(stderr, "\r[%s%s] %d/%d runs, %.0f s", std::string(static_cast<size_t>(filled), '#').c_str(),
-                 std::string(static_cast<size_t>(width - filled), '.').c_str(), done, total, el);
-    if (done == total) std::fputc('\n', stderr);
-    std::fflush(stderr);
-  };
+  ProgressBar bar;
+  o.progress = [&](int done, int total) { bar.show(done, total); };
   const std::string table = name == "table1"    ? sim::experiment_table1(o)
                             : name == "horizon" ? sim::experiment_horizon(o)
                                                 : sim::experiment_reference(o);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double wall = bar.elapsed();
   std::fputs(table.c_str(), stdout);
   std::printf("wall time %.1f s on %d threads; results in %s/%s.csv\n", wall, o.threads, o.out.c_str(), name.c_str());
   return 0;
 }
 
 int cmd_bench_swarm(const Args& args) {
-  const ArgParser p(args, {"--agents", "--steps", "--warmup", "--threads", "--seed", "--json"}, {});
+  const ArgParser p(args, {"--agents", "--steps", "--warmup", "--threads", "--seed", "--json", "--workload"}, {});
+  const std::string workload = p.value("--workload").value_or("local");
+  if (workload != "local" && workload != "swap")
+    throw std::invalid_argument("option --workload: '" + workload + "' is not local or swap");
+  const bool swap = workload == "swap";
   if (!p.positionals().empty()) throw std::invalid_argument("unexpected argument '" + p.positionals()[0] + "'");
   std::vector<int> sizes;
   std::stringstream ss(p.value("--agents").value_or("10,100,1000"));
@@ -251,16 +244,23 @@ int cmd_bench_swarm(const Args& args) {
     if (used != item.size() || n < 2 || n > 100000) throw std::invalid_argument("option --agents: '" + item + "' is not a swarm size in [2, 100000]");
     sizes.push_back(n);
   }
-  const int steps = static_cast<int>(p.integer("--steps", 100));
+  const int steps = static_cast<int>(p.integer("--steps", swap ? 0 : 100));
   const int warmup = static_cast<int>(p.integer("--warmup", 10));
   const int threads = static_cast<int>(p.integer("--threads", static_cast<long>(std::max(1u, std::thread::hardware_concurrency()))));
-  if (steps < 1 || warmup < 0 || threads < 1) throw std::invalid_argument("--steps >= 1, --warmup >= 0, --threads >= 1");
+  if (steps < (swap ? 0 : 1) || warmup < 0 || threads < 1)
+    throw std::invalid_argument(swap ? "--steps >= 0 (0: the whole swap), --warmup >= 0, --threads >= 1" : "--steps >= 1, --warmup >= 0, --threads >= 1");
   std::vector<sim::SwarmBenchResult> results;
-  std::printf("swarm bench: generated swarms (2 m spacing, 4-nearest graph, 0.1 columns per quadcopter, sensing 3 m),\n"
-              "%d steps after %d warm-up steps, %d threads, T = 0.1 s\n", steps, warmup, threads);
+  if (swap)
+    std::printf("swarm bench: antipodal circle swaps (complete graph, D 0.5 m, 2 m/s, noise 0.01 m, radius as fmpc experiment swap),\n"
+                "%s after %d warm-up steps, %d threads, T = 0.1 s\n", steps ? (std::to_string(steps) + " steps").c_str() : "the whole swap",
+                warmup, threads);
+  else
+    std::printf("swarm bench: generated swarms (2 m spacing, 4-nearest graph, 0.1 columns per quadcopter, sensing 3 m),\n"
+                "%d steps after %d warm-up steps, %d threads, T = 0.1 s\n", steps, warmup, threads);
   std::printf("  agents  step median [ms]  p99 [ms]  real-time x  per agent [us]  CPU per agent [us]  solve median [us]  RSS [MiB]  relaxed  fallback\n");
   for (int n : sizes) {
     sim::SwarmSpec spec;
+    spec.workload = swap ? sim::SwarmWorkload::kSwap : sim::SwarmWorkload::kLocal;
     spec.agents = n;
     spec.seed = static_cast<std::uint64_t>(p.integer("--seed", 1));
     const auto r = sim::bench_swarm(spec, steps, warmup, threads);

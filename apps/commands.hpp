@@ -18,6 +18,7 @@ int cmd_validate(const Args& args);    // fmpc validate SCENARIO                
 int cmd_schema(const Args& args);      // fmpc schema [SECTION] [--update FILE]                   (cmd_sim.cpp)
 int cmd_plot(const Args& args);        // fmpc plot DIR                                           (cmd_sim.cpp)
 int cmd_experiment(const Args& args);  // fmpc experiment NAME [--runs N] [--jobs J] [--out DIR]  (cmd_sim.cpp)
+int cmd_experiment_swap(const Args& args);  // fmpc experiment swap [--agents 8,16,...] [--shape ...] ... (cmd_swap.cpp)
 int cmd_bench_swarm(const Args& args); // fmpc bench swarm --agents 10,100,1000 [--json FILE]     (cmd_sim.cpp)
 int cmd_bench_qp(const Args& args);    // fmpc bench qp FILE [--reps R] [--json OUT]              (cmd_bench_qp.cpp)
 int cmd_bench_step(const Args& args);  // fmpc bench step [--json FILE]                           (cmd_bench_step.cpp)

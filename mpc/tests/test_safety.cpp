@@ -180,6 +180,47 @@ class DenseSwarm {
   std::vector<Eigen::Vector3d> x_;
 };
 
+// A quadcopter known only by an old message (not sensed: the sensing radius is shorter than the
+// reach) gets a conservative row, its reachable set since that message; such a row can ask the
+// impossible (here: be 3 m away from where it was a second ago). The fallback must then still
+// keep the cell of the quadcopter sensed right now. A single shared slack (the first version)
+// let the impossible row drag the command through that cell: u_x = 2 m/s towards it.
+TEST(SafetyCells, OldMessagesNeverWeakenTheCellsOfSensedQuadcopters) {
+  for (Architecture a : {Architecture::kDistributed, Architecture::kDecentralized}) {
+    ControllerSettings s = dense_settings(Plane::kXY, a);
+    s.collision.sensing_radius = 1.0;  // shorter than the reach (about 1.2 m): old rows apply
+    ASSERT_LT(s.collision.sensing_radius, safety_reach(s));
+    FormationData f;
+    f.id = 0;
+    f.displacement = Eigen::Vector3d(-5.0, 0.0, 0.0);  // consensus pulls quadcopter 0 towards +x
+    f.neighbours = {{1, Eigen::Vector3d::Zero()}, {2, Eigen::Vector3d::Zero()}};
+    Controller c(s, f);
+    const double t = 10.0, T = s.period;
+    const Eigen::Vector3d x0(0.0, 0.0, 1.0), near(0.7, 0.0, 1.0), old(-1.1, 0.0, 1.0);
+    std::vector<AgentMessage> msgs(2);
+    msgs[0].id = 1;
+    msgs[0].stamp = t;
+    msgs[0].position = near;
+    msgs[1].id = 2;
+    msgs[1].stamp = t - 1.0;  // one second old
+    msgs[1].position = old;
+    const std::vector<SensedAgent> sensed = {{1, near}};
+    StepInput in;
+    in.time = t;
+    in.position = x0;
+    in.messages = msgs;
+    in.sensed = sensed;
+    const StepOutput& o = c.step(in);
+    ASSERT_TRUE(o.command.allFinite());
+    // The cell of quadcopter 1: the bisector at x = 0.35, (D + margin)/2 = 0.275 to keep.
+    const double h = 0.5 * (s.collision.safety_distance + s.collision.margin);
+    const double keep = 0.5 * (x0.x() + near.x()) - h - (x0.x() + T * o.command.x());
+    std::printf("%s: status %d, u = (%.3f, %.3f), cell slack %.4f m\n", to_string(a), static_cast<int>(o.status),
+                o.command.x(), o.command.y(), keep);
+    EXPECT_GE(keep, -1e-7);
+  }
+}
+
 TEST(SafetyCells, RandomDenseConfigurationsKeepEveryPairApartOverEveryPeriod) {
   std::mt19937_64 rng(test_seed(13));
   const double D = 0.5, margin = 0.05, noise = 0.01;

@@ -117,7 +117,7 @@ class Agent {
 
     // Buffers of the step, sized once.
     inbox_.reserve(nb.size());
-    sensed_.reserve(sc.controller.max_sensed);
+    sensed_.reserve(static_cast<size_t>(sim::sensing_capacity(sc.controller)));
     nearby_.reserve(n_);
     obstacles_ = sc.obstacles;
     base_obstacles_ = obstacles_.size();
@@ -514,7 +514,7 @@ class Agent {
       if (j == id_ || !have_pose_[j] || pose_[j].stamp < t - opt_.lost_after) continue;
       nearby_.offer(j, plane_distance(from_dds(pose_[j].position), xi, planar), sc_.controller.collision.sensing_radius);
     }
-    const auto nearest = nearby_.pick(sc_.controller.max_sensed);
+    const auto nearest = sim::pick_sensed(nearby_, sc_.controller);
     sensed_.resize(nearest.size());
     for (size_t q = 0; q < nearest.size(); ++q) sensed_[q] = SensedAgent{nearest[q].id, from_dds(pose_[nearest[q].id].position)};
 

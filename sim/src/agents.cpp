@@ -27,6 +27,19 @@ std::span<const NearestFirst::Candidate> NearestFirst::pick(int max) {
   return {candidates_.data(), keep};
 }
 
+std::span<const NearestFirst::Candidate> NearestFirst::pick(int max, double always_within, int cap) {
+  int within = 0;
+  for (const Candidate& c : candidates_) within += c.distance <= always_within;
+  return pick(std::min(std::max(max, within), std::max(0, cap)));
+}
+
+int sensing_capacity(const ControllerSettings& s) { return safety_sensing_capacity(s); }
+
+std::span<const NearestFirst::Candidate> pick_sensed(NearestFirst& nearby, const ControllerSettings& s) {
+  if (s.formulation != Formulation::kRobust) return nearby.pick(s.max_sensed);
+  return nearby.pick(s.max_sensed, safety_reach(s), sensing_capacity(s));
+}
+
 bool SettleRule::update(const Scenario& sc, std::span<const Eigen::Vector3d> positions, std::span<const Eigen::Vector3d> commands) {
   if (!sc.success.stop_when_settled) return false;
   double speed = 0.0;

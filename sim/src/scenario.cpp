@@ -21,6 +21,11 @@ namespace fmpc::sim {
 using detail::format_number;
 using detail::Reader;
 
+int NetworkSettings::delay_steps(double dt) const {
+  if (!(delay > 0.0)) return 0;
+  return static_cast<int>(std::ceil(delay / dt - 1e-9));
+}
+
 int Scenario::steps() const { return static_cast<int>(std::llround(duration / dt)); }
 
 std::vector<int> Scenario::neighbours(int i) const {

@@ -53,6 +53,19 @@ const Field<Scenario> kScenarioFields[] = {
     {.info = {FMPC_KEY(noise.position_stddev), .kind = Kind::kNumber, .unit = "m",
               .doc = "Gaussian noise on the neighbours' communicated (and sensed) positions", .range = F::kNonNegative},
      FMPC_REF(Scenario, noise.position_stddev)},
+    {.info = {FMPC_KEY(network), .kind = Kind::kMapping,
+              .doc = "message loss and delay in the simulator (sensing is not affected); docs/simulation.md", .flags = F::kExtra}},
+    {.info = {FMPC_KEY(network.drop), .kind = Kind::kNumber,
+              .doc = "probability that one message from j to i is lost, independently per receiver, sender and step",
+              .flags = F::kExtra, .range = {0.0, 1.0, false, true}},
+     FMPC_REF(Scenario, network.drop)},
+    {.info = {FMPC_KEY(network.delay), .kind = Kind::kNumber, .unit = "s",
+              .doc = "each message that is not lost arrives this late, rounded up to whole periods", .flags = F::kExtra,
+              .range = {0.0, 60.0}},
+     FMPC_REF(Scenario, network.delay)},
+    {.info = {FMPC_KEY(network.seed), .kind = Kind::kInteger, .doc = "seed of the loss pattern", .flags = F::kExtra,
+              .ints = {0, std::numeric_limits<long long>::max()}},
+     FMPC_REF(Scenario, network.seed)},
     {.info = {FMPC_KEY(success), .kind = Kind::kMapping, .doc = "when a run counts as a success, and when it stops"}},
     {.info = {FMPC_KEY(success.formation_tolerance), .kind = Kind::kNumber, .unit = "m",
               .doc = "formation error counted as converged", .range = F::kPositive},
@@ -121,6 +134,18 @@ const fields::Relation<Scenario> kScenarioRelations[] = {
     {"duration",
      [](const Scenario& s) {
        return s.steps() >= 1 ? std::string() : num(s.duration) + " is shorter than one control period dt (" + num(s.dt) + ")";
+     }},
+    {"network",
+     [](const Scenario& s) {
+       return s.network.active() && s.second_pass ? "loss or delay cannot be combined with controller.second_pass" : std::string();
+     }},
+    {"network.delay",
+     [](const Scenario& s) {
+       const int periods = s.network.delay_steps(s.dt);
+       return periods <= NetworkSettings::kMaxDelaySteps
+                  ? std::string()
+                  : num(s.network.delay) + " s is " + std::to_string(periods) + " control periods; at most " +
+                        std::to_string(NetworkSettings::kMaxDelaySteps) + " are simulated";
      }},
     {"controller.max_neighbours",
      [](const Scenario& s) {

@@ -13,6 +13,8 @@
 #include <limits>
 #include <thread>
 
+#include <time.h>
+
 namespace fmpc::sim {
 
 double formation_error(std::span<const Eigen::Vector3d> x, const std::vector<AgentSpec>& agents) {
@@ -27,6 +29,13 @@ double formation_error(std::span<const Eigen::Vector3d> x, const std::vector<Age
 }
 
 namespace {
+
+//! CPU time of the calling thread [us] (POSIX thread CPU clock; not inflated by preemption).
+double thread_cpu_us() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e6 * static_cast<double>(ts.tv_sec) + 1e-3 * static_cast<double>(ts.tv_nsec);
+}
 
 std::uint64_t mix(std::uint64_t x) {  // splitmix64 finaliser
   x += 0x9E3779B97F4A7C15ull;
@@ -48,6 +57,68 @@ Eigen::Vector3d gaussian3(std::uint64_t seed, std::uint64_t k, std::uint64_t i, 
   const double r0 = std::sqrt(-2.0 * std::log(u[0])), r1 = std::sqrt(-2.0 * std::log(u[2]));
   return {r0 * std::cos(kTwoPi * u[1]), r0 * std::sin(kTwoPi * u[1]), r1 * std::cos(kTwoPi * u[3])};
 }
+
+//! Uniform in [0, 1), a pure function of (seed, step, receiver, sender) like gaussian3.
+double uniform01(std::uint64_t seed, std::uint64_t k, std::uint64_t i, std::uint64_t j) {
+  const std::uint64_t h = mix(seed ^ mix(k ^ mix(i ^ mix(j ^ 0xBB67AE8584CAA73Bull))));
+  return static_cast<double>(h >> 11) * 0x1.0p-53;
+}
+
+//! The network of issue 13 (NetworkSettings): what each quadcopter sent in the last `depth` steps
+//! (its position and the plan it published), and which of those messages reach whom. A message
+//! from j to i sent at step s is lost when uniform01(seed, s, i, j) < drop, otherwise it arrives
+//! at step s + delay; the receiver holds the newest message that has arrived. Messages older than
+//! `depth` steps are forgotten (with drop 0.5, all 64 lost has probability 5e-20).
+class Network {
+ public:
+  static constexpr int kDepth = NetworkSettings::kMaxDelaySteps + 16;  // + 16 periods of loss to look back over
+  void setup(const NetworkSettings& ns, double dt, int agents, int hu) {
+    active_ = ns.active();
+    if (!active_) return;
+    drop_ = ns.drop;
+    seed_ = ns.seed;
+    delay_ = ns.delay_steps(dt);
+    n_ = agents;
+    hu_ = hu;
+    x_.assign(static_cast<size_t>(kDepth) * n_, Eigen::Vector3d::Zero());
+    plans_.assign(static_cast<size_t>(kDepth) * n_ * hu_, Eigen::Vector3d::Zero());
+    len_.assign(static_cast<size_t>(kDepth) * n_, 0);
+    stamp_.assign(kDepth, 0.0);
+  }
+  bool active() const { return active_; }
+  //! Records what everyone sends at step k: positions x(k) and the published plans (stamped plan_stamp).
+  void record(int k, std::span<const Eigen::Vector3d> x, const std::vector<Eigen::Vector3d>& plans,
+              const std::vector<int>& len, double plan_stamp) {
+    const size_t slot = static_cast<size_t>(k % kDepth);
+    std::copy(x.begin(), x.end(), x_.begin() + static_cast<std::ptrdiff_t>(slot * n_));
+    std::copy(plans.begin(), plans.end(), plans_.begin() + static_cast<std::ptrdiff_t>(slot * n_ * hu_));
+    std::copy(len.begin(), len.end(), len_.begin() + static_cast<std::ptrdiff_t>(slot * n_));
+    stamp_[slot] = plan_stamp;
+  }
+  //! The step whose message from j is the newest that i holds at step k, or -1 (none yet).
+  int newest(int k, int i, int j) const {
+    const int last = k - delay_;
+    for (int sent = last; sent >= 0 && sent > k - kDepth; --sent)
+      if (!(drop_ > 0.0) || uniform01(seed_, static_cast<std::uint64_t>(sent), static_cast<std::uint64_t>(i),
+                                      static_cast<std::uint64_t>(j)) >= drop_)
+        return sent;
+    return -1;
+  }
+  const Eigen::Vector3d& position(int sent, int j) const { return x_[slot(sent) * n_ + j]; }
+  int plan_length(int sent, int j) const { return len_[slot(sent) * n_ + j]; }
+  const Eigen::Vector3d* plan(int sent, int j) const { return &plans_[(slot(sent) * n_ + j) * hu_]; }
+  double plan_stamp(int sent) const { return stamp_[slot(sent)]; }
+
+ private:
+  static size_t slot(int sent) { return static_cast<size_t>(sent % kDepth); }
+  bool active_ = false;
+  double drop_ = 0.0;
+  std::uint64_t seed_ = 1;
+  int delay_ = 0, n_ = 0, hu_ = 1;
+  std::vector<Eigen::Vector3d> x_, plans_;  //!< (depth x n), (depth x n x Hu)
+  std::vector<int> len_;                    //!< (depth x n)
+  std::vector<double> stamp_;               //!< (depth) plan stamp of each recorded step
+};
 
 //! Persistent workers for phase 1: run(fn) calls fn(worker) on every worker, the caller being
 //! worker 0, and returns when all are done. No allocation per call.
@@ -125,6 +196,7 @@ struct Simulator::Impl {
   int cur = 0;
   double plan_stamp = 0.0;               //!< [s] when the published plans were computed
   bool share_plans = true;               //!< distributed architecture
+  Network network;                       //!< message loss and delay (inactive: every message on time)
   std::vector<Eigen::Vector3d> commands;
   std::vector<AgentStatus> statuses;
   std::vector<float> solve_us;
@@ -147,9 +219,10 @@ struct Simulator::Impl {
   int n() const { return sc.size(); }
   double t() const { return k * sc.dt; }
 
-  Eigen::Vector3d noisy(int receiver, int sender, const Eigen::Vector3d& x) const {
+  //! x as `receiver` measures it at step `at` (default: now).
+  Eigen::Vector3d noisy(int receiver, int sender, const Eigen::Vector3d& x, int at = -1) const {
     if (sc.noise.position_stddev == 0.0) return x;
-    return x + sc.noise.position_stddev * gaussian3(sc.seed, static_cast<std::uint64_t>(k),
+    return x + sc.noise.position_stddev * gaussian3(sc.seed, static_cast<std::uint64_t>(at < 0 ? k : at),
                                                     static_cast<std::uint64_t>(receiver), static_cast<std::uint64_t>(sender));
   }
 
@@ -162,19 +235,33 @@ struct Simulator::Impl {
       solve_us[i] = 0.0f;
       return;
     }
-    // Messages of the graph neighbours, positions with this receiver's noise.
+    // Messages of the graph neighbours, positions with this receiver's noise; with a network
+    // model (issue 13), the newest message from each that has reached i.
     auto& inbox = scr.inbox;
     inbox.resize(a.neighbours.size());  // capacity reserved at setup
+    size_t received = 0;
     for (size_t m = 0; m < a.neighbours.size(); ++m) {
       const int j = a.neighbours[m];
-      AgentMessage& dst = inbox[m];
+      AgentMessage& dst = inbox[received];
       dst.id = j;
-      dst.stamp = t();
-      dst.position = noisy(i, j, x[j]);
-      dst.plan_stamp = plan_stamp;
-      dst.plan_length = share_plans ? plan_len[cur][j] : 0;
-      std::copy_n(plans[cur].begin() + static_cast<std::ptrdiff_t>(j) * hu, dst.plan_length, dst.plan.begin());
+      if (network.active()) {
+        const int sent = network.newest(k, i, j);
+        if (sent < 0) continue;  // nothing from j has arrived yet
+        dst.stamp = sent * sc.dt;
+        dst.position = noisy(i, j, network.position(sent, j), sent);
+        dst.plan_stamp = network.plan_stamp(sent);
+        dst.plan_length = share_plans ? network.plan_length(sent, j) : 0;
+        std::copy_n(network.plan(sent, j), dst.plan_length, dst.plan.begin());
+      } else {
+        dst.stamp = t();
+        dst.position = noisy(i, j, x[j]);
+        dst.plan_stamp = plan_stamp;
+        dst.plan_length = share_plans ? plan_len[cur][j] : 0;
+        std::copy_n(plans[cur].begin() + static_cast<std::ptrdiff_t>(j) * hu, dst.plan_length, dst.plan.begin());
+      }
+      ++received;
     }
+    inbox.resize(received);
     // Sensing: every other quadcopter within the sensing radius (collision plane), nearest first.
     const auto& cs = sc.controller.collision;
     const bool planar = sc.planar();
@@ -187,15 +274,17 @@ struct Simulator::Impl {
     } else {
       for (int j = 0; j < n(); ++j) consider(j);
     }
-    const auto nearest = scr.nearby.pick(sc.controller.max_sensed);
+    const auto nearest = pick_sensed(scr.nearby, sc.controller);
     auto& sensed = scr.sensed;
-    sensed.resize(nearest.size());  // capacity reserved at setup
+    sensed.resize(nearest.size());  // capacity reserved at setup (sensing_capacity)
     for (size_t s = 0; s < nearest.size(); ++s) {
       const int j = nearest[s].id;
-      // A neighbour's sensed position is its message's (one noisy observation per step).
+      // A neighbour's sensed position is its message's (one noisy observation per step); with
+      // loss or delay the message may be old while sensing is current.
       const auto it = std::lower_bound(a.neighbours.begin(), a.neighbours.end(), j);
-      sensed[s] = SensedAgent{j, it != a.neighbours.end() && *it == j ? inbox[static_cast<size_t>(it - a.neighbours.begin())].position
-                                                                      : noisy(i, j, x[j])};
+      sensed[s] = SensedAgent{j, !network.active() && it != a.neighbours.end() && *it == j
+                                     ? inbox[static_cast<size_t>(it - a.neighbours.begin())].position
+                                     : noisy(i, j, x[j])};
     }
 
     StepInput in;
@@ -218,7 +307,9 @@ struct Simulator::Impl {
       in.obstacles = scr.obstacles;
     }
     if (opt.observer) opt.observer(i, in);
+    const double cpu_start = opt.cpu_time ? thread_cpu_us() : 0.0;
     const StepOutput& out = a.controller->step(in);
+    const double step_us = opt.cpu_time ? thread_cpu_us() - cpu_start : out.solve_us;
     Eigen::Vector3d u = out.command;
     AgentStatus st = agent_status(out.status);
     if (!u.allFinite()) {  // never propagate a NaN into the plant
@@ -227,7 +318,7 @@ struct Simulator::Impl {
     }
     commands[i] = u;
     statuses[i] = st;
-    solve_us[i] += static_cast<float>(out.solve_us);
+    solve_us[i] += static_cast<float>(step_us);
     if (opt.plan_sink) opt.plan_sink->on_predicted(i, k, out.predicted);
     const int len = static_cast<int>(std::min<size_t>(out.plan.size(), static_cast<size_t>(hu)));
     plan_len[1 - cur][i] = len;
@@ -261,6 +352,7 @@ struct Simulator::Impl {
     if (use_grid) grid.build(x, std::max(sc.controller.collision.sensing_radius, 1e-3));
     // The plans of step k-1 (none at k = 0; uncontrolled quadcopters always share a zero plan).
     if (k > 0) publish(t() - sc.dt);
+    if (network.active()) network.record(k, x, plans[cur], plan_len[cur], plan_stamp);
     pass();
     if (sc.second_pass) {  // re-broadcast the first-pass plans, stamped t_k, and solve again
       publish(t());
@@ -301,13 +393,14 @@ Simulator::Simulator(const Scenario& scenario, SimulatorOptions options)
     for (int i = 0; i < n; ++i)
       if (!m.sc.agents[i].controlled) m.plan_len[b][i] = m.hu;  // hovering: a zero plan, truthfully
   }
+  m.network.setup(m.sc.network, m.sc.dt, n, m.hu);
   m.commands.assign(n, Eigen::Vector3d::Zero());
   m.statuses.assign(n, AgentStatus::kOptimal);
   m.solve_us.assign(n, 0.0f);
   m.scratch.resize(m.workers.count());
   for (auto& s : m.scratch) {
     s.inbox.reserve(max_degree);
-    s.sensed.reserve(static_cast<size_t>(std::max(0, cs.max_sensed)));
+    s.sensed.reserve(static_cast<size_t>(sensing_capacity(cs)));
     s.obstacles.reserve(static_cast<size_t>(std::max(0, cs.max_obstacles)));
     s.nearby.reserve(n);
     s.seen.reserve(static_cast<int>(m.sc.obstacles.size()));

@@ -1,11 +1,13 @@
 #include <fmpc/sim/simulator.hpp>
 #include <fmpc/sim/swarm.hpp>
+#include <fmpc/sim/swap.hpp>
 
 #include <nlohmann/json.hpp>
 
 #include <chrono>
 #include <ctime>
 #include <fstream>
+#include <limits>
 
 #include <algorithm>
 #include <cmath>
@@ -54,8 +56,16 @@ int find(std::vector<int>& parent, int i) {
 
 }  // namespace
 
+const char* to_string(SwarmWorkload w) { return w == SwarmWorkload::kLocal ? "local" : "swap"; }
+
 Scenario make_swarm(const SwarmSpec& spec) {
   if (spec.agents < 2) throw std::invalid_argument("make_swarm: needs at least 2 quadcopters");
+  if (spec.workload == SwarmWorkload::kSwap) {
+    SwapSpec swap;
+    swap.agents = spec.agents;
+    swap.seed = spec.seed;
+    return make_swap(swap);
+  }
   const int n = spec.agents;
   std::mt19937_64 rng(spec.seed);
   const double side = spec.spacing * std::sqrt(static_cast<double>(n));
@@ -184,6 +194,7 @@ SwarmBenchResult bench_swarm(const SwarmSpec& spec, int steps, int warmup, int t
   opt.record = false;
   Simulator sim(s, opt);
   SwarmBenchResult r;
+  r.workload = spec.workload;
   r.agents = spec.agents;
   r.steps = steps;
   r.threads = threads;
@@ -192,10 +203,11 @@ SwarmBenchResult bench_swarm(const SwarmSpec& spec, int steps, int warmup, int t
   ms.reserve(static_cast<size_t>(steps));
   cpu.reserve(static_cast<size_t>(steps));
   solve.reserve(static_cast<size_t>(steps) * static_cast<size_t>(spec.agents));
-  for (int k = 0; k < warmup + steps; ++k) {
+  const int total = steps > 0 ? warmup + steps : std::numeric_limits<int>::max();
+  for (int k = 0; k < total; ++k) {
     const double c0 = process_cpu_s();
     const auto t0 = std::chrono::steady_clock::now();
-    sim.step();
+    if (!sim.step() && steps == 0) break;
     const auto t1 = std::chrono::steady_clock::now();
     const double c1 = process_cpu_s();
     if (k < warmup) continue;
@@ -207,6 +219,8 @@ SwarmBenchResult bench_swarm(const SwarmSpec& spec, int steps, int warmup, int t
       r.fallback += sim.statuses()[i] == AgentStatus::kFallback;
     }
   }
+  r.steps = static_cast<int>(ms.size());
+  if (ms.empty()) throw std::invalid_argument("bench_swarm: the run ended during the warm-up");
   std::sort(ms.begin(), ms.end());
   std::sort(cpu.begin(), cpu.end());
   std::sort(solve.begin(), solve.end());
@@ -226,7 +240,8 @@ std::string swarm_bench_json(const std::vector<SwarmBenchResult>& results) {
   nlohmann::ordered_json j;
   j["swarm"] = nlohmann::ordered_json::array();
   for (const auto& r : results)
-    j["swarm"].push_back({{"agents", r.agents},
+    j["swarm"].push_back({{"workload", to_string(r.workload)},
+                          {"agents", r.agents},
                           {"step_ms_median", r.step_ms_median},
                           {"step_ms_p99", r.step_ms_p99},
                           {"realtime_factor", r.realtime_factor},

@@ -18,6 +18,11 @@ namespace fmpc {
 
 using namespace controller;
 
+namespace {
+using Vector5d = Eigen::Matrix<double, 5, 1>;
+using Matrix5d = Eigen::Matrix<double, 5, 5>;
+}  // namespace
+
 double safety_reach(const ControllerSettings& s) {
   const Eigen::Vector3d mask = s.collision.plane == Plane::kXY ? Eigen::Vector3d(1, 1, 0) : Eigen::Vector3d::Ones();
   const double vmax = mask.cwiseProduct(s.velocity_max.cwiseAbs().cwiseMax(s.velocity_min.cwiseAbs())).norm();
@@ -48,6 +53,7 @@ void Controller::Impl::cap_avoided(const Eigen::Vector3d& x0) {
 
 void Controller::Impl::cell_rows(const StepInput& in) {
   const Eigen::Vector3d& x0 = x0_cache;
+  const int first_cell = n_rows;
   const auto& col = s.collision;
   const double half = 0.5 * (col.safety_distance + col.margin);
   // d from p to us in the collision plane (any direction if on top of each other).
@@ -66,23 +72,10 @@ void Controller::Impl::cell_rows(const StepInput& in) {
   // Current positions: everyone sensed (all of in.sensed, not only those kept as others).
   for (const SensedAgent& a : in.sensed)
     if (a.id != model.agent_id && a.position.allFinite()) cell(a.position);
-  // Known by message only (not sensed: outside the sensing radius, or the caller senses
-  // nothing): a current message as a sensed position; an old one, sent `age` ago from p, as its
-  // reachable set until the end of the period, a ball of radius vmax (age + T) around p kept
-  // D + margin away like an obstacle (it may not have seen us: no shared bisector).
-  for (int i = 0; i < n_others; ++i) {
-    const Other& o = others[i];
-    if (o.sensed) continue;
-    if (!o.stale) {
-      cell(o.now);
-      continue;
-    }
-    const double grown = model.vmax * (std::max(0.0, in.time - o.position_stamp) + T);
-    double dist = 0.0;
-    const Eigen::Vector3d d = away_from(o.now, dist);
-    if (dist <= model.reach + grown)
-      add_plane_row(0, model.cell_group, RowKind::kCell, -d, -d.dot(o.now) - (col.safety_distance + col.margin + grown));
-  }
+  // Known by a current message only (not sensed: outside the sensing radius, or the caller
+  // senses nothing): its position as a sensed one.
+  for (int i = 0; i < n_others; ++i)
+    if (!others[i].sensed && !others[i].stale) cell(others[i].now);
   // Obstacles: the plane tangent at the nearest point, D + margin beyond it.
   for (int k = 0; k < n_obs; ++k) {
     const Obstacle& ob = in.obstacles[obs_idx[k]];
@@ -98,33 +91,57 @@ void Controller::Impl::cell_rows(const StepInput& in) {
     d.normalize();
     add_plane_row(0, model.cell_group, RowKind::kCell, -d, -d.dot(c) - (col.safety_distance + col.margin));
   }
+  n_firm_cells = n_rows - first_cell;
+  // Known by an OLD message only, sent `age` ago from p. When the sensing radius covers the
+  // reach, whoever is within reach is sensed (above), so one that is not is farther than the
+  // reach now and needs no row. Otherwise its reachable set until the end of the period, a ball
+  // of radius vmax (age + T) around p, is kept D + margin away like an obstacle (it may not have
+  // seen us: no shared bisector). These rows are conservative, not recursively feasible: the
+  // fallback gives them a slack of their own so that they never weaken the rows above.
+  if (col.sensing_radius >= model.reach) return;
+  for (int i = 0; i < n_others; ++i) {
+    const Other& o = others[i];
+    if (o.sensed || !o.stale) continue;
+    const double grown = model.vmax * (std::max(0.0, in.time - o.position_stamp) + T);
+    double dist = 0.0;
+    const Eigen::Vector3d d = away_from(o.now, dist);
+    if (dist <= model.reach + grown)
+      add_plane_row(0, model.cell_group, RowKind::kCell, -d, -d.dot(o.now) - (col.safety_distance + col.margin + grown));
+  }
 }
 
-// min |u - u_des|^2 + kSlackQuadratic s^2 + kSlackLinear s over the velocity box and s >= 0,
-// subject to every safety cell a'(x0 + T u) - s <= b. s = 0 whenever the cells and the box
-// intersect (u = 0 does under the invariant of docs/controller.md), so the command keeps every
-// cell; otherwise it violates them as little as the penalty allows. Then at rest.
+// min |u - u_des|^2 + sum over two slacks of (kSlackQuadratic s^2 + kSlackLinear s) over the
+// velocity box and s >= 0, subject to every safety cell a'(x0 + T u) - s <= b: the cells of
+// current positions and obstacles (the first n_firm_cells) share the slack s1, with penalties
+// kFirmFactor times larger, the conservative rows of old messages get s2. s1 = 0 whenever the
+// firm cells and the box intersect (u = 0 does under the invariant of docs/controller.md), so
+// the command keeps every firm cell whatever the conservative rows ask; otherwise it violates
+// them as little as the penalty allows. Then at rest.
 void Controller::Impl::safe_fallback(const Eigen::Vector3d& x0, const Eigen::Vector3d& u_des) {
-  int m = 0;
+  constexpr double kFirmFactor = 1e3;
+  int m = 0, seen = 0;
   for (int i = 0; i < n_rows && m < proj_A.rows(); ++i) {
     const StepRow& r = rows[i];
     if (r.kind != RowKind::kCell) continue;
+    proj_A.row(m).setZero();
     proj_A.row(m).head<3>() = T * r.a.transpose();
-    proj_A(m, 3) = -1.0;
+    proj_A(m, seen++ < n_firm_cells ? 3 : 4) = -1.0;
     proj_b(m) = r.b - r.a.dot(x0);
     ++m;
   }
-  Eigen::Matrix4d H4 = 2.0 * Eigen::Matrix4d::Identity();
-  H4(3, 3) = 2.0 * kSlackQuadratic;
-  Eigen::Vector4d f4, lb4, ub4;
-  f4.head<3>() = -2.0 * u_des;
-  f4(3) = kSlackLinear;
-  lb4.head<3>() = lb.head<3>();
-  ub4.head<3>() = ub.head<3>();
-  lb4(3) = 0.0;
-  ub4(3) = kInf;
+  Vector5d f5, lb5, ub5;
+  Matrix5d H5 = 2.0 * Matrix5d::Identity();
+  H5(3, 3) = 2.0 * kFirmFactor * kSlackQuadratic;
+  H5(4, 4) = 2.0 * kSlackQuadratic;
+  f5.head<3>() = -2.0 * u_des;
+  f5(3) = kFirmFactor * kSlackLinear;
+  f5(4) = kSlackLinear;
+  lb5.head<3>() = lb.head<3>();
+  ub5.head<3>() = ub.head<3>();
+  lb5.tail<2>().setZero();
+  ub5.tail<2>().setConstant(kInf);
   U.setZero();
-  if (projector.solve(H4, f4, lb4, ub4, proj_A.topRows(m), proj_b.head(m)) == qp::Status::kOptimal &&
+  if (projector.solve(H5, f5, lb5, ub5, proj_A.topRows(m), proj_b.head(m)) == qp::Status::kOptimal &&
       projector.solution().allFinite())
     U.head<3>() = projector.solution().head<3>();
   hz.positions(x0, U, X);

@@ -330,8 +330,9 @@ struct Controller::Impl {
   std::vector<int> other_of_neighbour;  //!< (|N_i|) index in `others` this step, -1 if none
   std::vector<int> non_neighbours;      //!< (capacity others) indices in `others` of non-neighbours this step
   std::vector<std::pair<double, int>> nearest;  //!< (capacity others) distance, index in others
-  qp::Solver projector;          //!< the fallback's 4-variable QP (first input, one slack)
-  Eigen::MatrixXd proj_A;        //!< (cells x 4) its rows
+  qp::Solver projector;          //!< the fallback's 5-variable QP (first input, two slacks)
+  Eigen::MatrixXd proj_A;        //!< (cells x 5) its rows
+  int n_firm_cells = 0;          //!< cell rows of current positions and obstacles (the rest: old messages)
   Eigen::VectorXd proj_b;        //!< (cells)
   int iteration_budget = 0;      //!< kStepIterationBudget (robust), 0: none
 

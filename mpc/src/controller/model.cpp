@@ -154,7 +154,7 @@ using namespace controller;
 Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& formation)
     : model(settings, formation), s(model.s), hz(model.hz), hp(model.hp), hu(model.hu), n(model.n), T(model.T),
       lb(model.lb), ub(model.ub), Lh(Eigen::MatrixXd::Zero(model.n, model.n)),
-      solver(model.cap.n_max, model.cap.m_max), working_set(model.n), projector(4, std::max(1, model.cap.cells)) {
+      solver(model.cap.n_max, model.cap.m_max), working_set(model.n), projector(5, std::max(1, model.cap.cells)) {
   const Capacity& cap = model.cap;
   committed.U = Eigen::VectorXd::Zero(n);
   current.U = Eigen::VectorXd::Zero(n);
@@ -210,7 +210,7 @@ Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& 
   other_of_neighbour.assign(model.fm.neighbours.size(), -1);
   non_neighbours.reserve(cap.others);
   nearest.reserve(cap.others);
-  proj_A = Eigen::MatrixXd::Zero(std::max(1, cap.cells), 4);
+  proj_A = Eigen::MatrixXd::Zero(std::max(1, cap.cells), 5);
   proj_b = Eigen::VectorXd::Zero(std::max(1, cap.cells));
   iteration_budget = model.robust_safety ? kStepIterationBudget : 0;
 }

@@ -41,10 +41,19 @@ class NearestFirst {
   }
   //! The nearest `max` candidates offered since clear(), nearest first.
   std::span<const Candidate> pick(int max);
+  //! The same, but at least every candidate within `always_within`, at most `cap` in all.
+  std::span<const Candidate> pick(int max, double always_within, int cap);
 
  private:
   std::vector<Candidate> candidates_;
 };
+
+//! The quadcopters a controller senses (StepInput::sensed): the nearest max_sensed and, in the
+//! robust formulation, every one within safety_reach (its safety cells need them all, issue 13),
+//! at most sensing_capacity.
+std::span<const NearestFirst::Candidate> pick_sensed(NearestFirst& nearby, const ControllerSettings& settings);
+//! How many sensed quadcopters a controller may be passed (buffers are sized to it).
+int sensing_capacity(const ControllerSettings& settings);
 
 //! The run's stop rule (success.stop_when_settled): converged (formation error within
 //! success.formation_tolerance) with every command component within success.settle_speed for

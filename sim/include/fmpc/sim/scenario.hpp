@@ -35,6 +35,22 @@ struct NoiseSettings {
   double position_stddev = 0.0;  //!< [m] Gaussian noise on neighbours' communicated (and sensed) positions
 };
 
+//! In-process message loss and delay (issue 13): each message from j to i is lost with
+//! probability `drop`, independently per receiver, sender and step (a pure function of `seed`),
+//! and otherwise delivered `delay` seconds late, rounded up to whole periods; the receiver holds
+//! the newest message that has arrived. Sensing (positions within the sensing radius) is not
+//! affected. drop = delay = 0: every message on time, as before.
+struct NetworkSettings {
+  double drop = 0.0;       //!< [0, 1) probability that one message is lost
+  double delay = 0.0;      //!< [s] >= 0
+  std::uint64_t seed = 1;  //!< the loss pattern
+  //! The simulator keeps this many periods of messages: a delay of more periods is refused.
+  static constexpr int kMaxDelaySteps = 48;
+  bool active() const { return drop > 0.0 || delay > 0.0; }
+  //! Delay in whole periods of `dt`: ceil(delay / dt) (a hair above a multiple counts as it).
+  int delay_steps(double dt) const;
+};
+
 struct SuccessSettings {
   double formation_tolerance = 0.05;  //!< [m] formation error that counts as converged
   //! Stop the run early once converged and settled (experiments use it; `fmpc run` does not by default).
@@ -63,6 +79,7 @@ struct Scenario {
   bool second_pass = false;   //!< controller.second_pass: re-broadcast plans and solve again each step
   double reference_step = 0.01;  //!< controller.reference_step: Euler step T_r of Eq. 33 [s]
   NoiseSettings noise;
+  NetworkSettings network;
   SuccessSettings success;
   DynamicsSpec dynamics;
 

@@ -37,6 +37,10 @@ struct SimulatorOptions {
   //! true: the constructor checks the scenario (validate_scenario), as one built or edited in code
   //! needs. false: the caller has, or load_scenario has, so its values are not checked twice.
   bool check_scenario = true;
+  //! false: solve_us is the controller's own wall time (StepOutput::solve_us). true: it is the
+  //! CPU time of the worker thread over the controller step (CLOCK_THREAD_CPUTIME_ID), which a
+  //! loaded machine does not inflate by preemption (fmpc experiment swap reports it).
+  bool cpu_time = false;
 };
 
 class Simulator {

@@ -9,7 +9,13 @@
 
 namespace fmpc::sim {
 
+//! kLocal: the generated swarm below (targets near the starts); kSwap: an antipodal circle swap
+//! (make_swap: complete graph, everyone through the centre), the dense workload of issue 13.
+enum class SwarmWorkload { kLocal, kSwap };
+const char* to_string(SwarmWorkload);
+
 struct SwarmSpec {
+  SwarmWorkload workload = SwarmWorkload::kLocal;
   int agents = 100;
   std::uint64_t seed = 1;
   double spacing = 2.0;          //!< [m] mean spacing: the square has side spacing * sqrt(agents)
@@ -21,10 +27,12 @@ struct SwarmSpec {
 };
 
 //! A valid scenario (validate_scenario passes) with the robust defaults, connectivity on with
-//! E = 1.5 x the longest initial edge, noise 0.01 m.
+//! E = 1.5 x the longest initial edge, noise 0.01 m; for kSwap, make_swap of a circle (only
+//! `agents` and `seed` are used).
 Scenario make_swarm(const SwarmSpec& spec);
 
 struct SwarmBenchResult {
+  SwarmWorkload workload = SwarmWorkload::kLocal;
   int agents = 0;
   int steps = 0;                 //!< measured swarm steps (after the warm-up)
   int threads = 1;
@@ -41,7 +49,8 @@ struct SwarmBenchResult {
   int relaxed = 0, fallback = 0; //!< quadcopter-steps with those statuses
 };
 
-//! Flies make_swarm(spec) for warmup + steps swarm steps on `threads` threads, timing each step.
+//! Flies make_swarm(spec) for warmup + steps swarm steps on `threads` threads, timing each step;
+//! steps = 0: until the scenario ends (a swap: until it is settled, its dense phase included).
 SwarmBenchResult bench_swarm(const SwarmSpec& spec, int steps, int warmup, int threads);
 //! {"swarm": [{"agents": N, "step_ms_median": .., "step_ms_p99": .., "realtime_factor": .., "rss_mb": .., ...}]}
 std::string swarm_bench_json(const std::vector<SwarmBenchResult>& results);
