@@ -81,6 +81,21 @@ double swap_radius(const SwapSpec& s) {
   return std::max(s.min_radius, spacing / unit_spacing);
 }
 
+Eigen::MatrixXi power_of_two_graph(int n) {
+  Eigen::MatrixXi a = Eigen::MatrixXi::Zero(n, n);
+  for (int i = 0; i < n; ++i)
+    for (int jump = 1; jump < n; jump *= 2) {
+      if (2 * jump > n && jump != 1) break;
+      a(i, (i + jump) % n) = a((i + jump) % n, i) = 1;
+    }
+  a.diagonal().setZero();
+  return a;
+}
+
+const char* swap_graph_name(const SwapSpec& spec) {
+  return spec.agents <= spec.complete_up_to ? "complete" : "powers-of-two";
+}
+
 double swap_lower_bound(const SwapSpec& s) { return 2.0 * swap_radius(s) / s.velocity_limit; }
 
 Scenario make_swap(const SwapSpec& spec) {
@@ -109,7 +124,7 @@ Scenario make_swap(const SwapSpec& spec) {
     // The formation is the reflected start configuration: slot of i at c - (p_i - c).
     s.agents.push_back({p, -(p - c), true});
   }
-  s.adjacency = complete_graph(n);
+  s.adjacency = n <= spec.complete_up_to ? complete_graph(n) : power_of_two_graph(n);
   auto& cs = s.controller;
   cs.architecture = spec.architecture;
   cs.period = s.dt;
@@ -118,7 +133,7 @@ Scenario make_swap(const SwapSpec& spec) {
   cs.collision.safety_distance = spec.safety_distance;
   cs.collision.plane = sphere ? Plane::kXYZ : Plane::kXY;
   cs.connectivity.constraints = ConstraintMode::kNone;
-  cs.max_neighbours = n - 1;
+  cs.max_neighbours = static_cast<int>(s.adjacency.rowwise().sum().maxCoeff());
   s.noise.position_stddev = spec.noise;
   s.network.drop = spec.drop;
   s.network.delay = spec.delay;
@@ -181,6 +196,7 @@ std::vector<SwapCell> experiment_swap(const SwapOptions& o) {
         c.delay = o.delay;
         c.runs = o.runs;
         c.radius = swap_radius(sp);
+        c.graph = swap_graph_name(sp);
         c.makespan_lower_bound_s = swap_lower_bound(sp);
         cells.push_back(c);
         specs.push_back(sp);
@@ -264,14 +280,14 @@ std::string num(double v, const char* f = "%.4g") {
 std::string swap_csv(const std::vector<SwapCell>& cells) {
   std::string s =
       "shape,agents,architecture,drop,delay,runs,successes,collision_runs,min_distance,makespan_median_s,"
-      "makespan_lower_bound_s,path_ratio_median,step_us_p99,step_us_max,fallback_share,radius\n";
+      "makespan_lower_bound_s,path_ratio_median,step_us_p99,step_us_max,fallback_share,radius,graph\n";
   for (const SwapCell& c : cells)
     s += std::string(to_string(c.shape)) + "," + std::to_string(c.agents) + "," + to_string(c.architecture) + "," +
          num(c.drop) + "," + num(c.delay) + "," + std::to_string(c.runs) + "," + std::to_string(c.successes) + "," +
          std::to_string(c.collision_runs) + "," + num(c.min_distance, "%.4f") + "," + num(c.makespan_median_s, "%.2f") +
          "," + num(c.makespan_lower_bound_s, "%.2f") + "," + num(c.path_ratio_median, "%.3f") + "," +
          num(c.step_us_p99, "%.1f") + "," + num(c.step_us_max, "%.1f") + "," + num(c.fallback_share, "%.5f") + "," +
-         num(c.radius, "%.3f") + "\n";
+         num(c.radius, "%.3f") + "," + c.graph + "\n";
   return s;
 }
 

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -271,4 +272,36 @@ TEST(Swap, ScenariosKeepStartsTwoDApartAndTheirSlotsAreTheAntipodes) {
 }
 
 }  // namespace
+// Beyond complete_up_to the swap's consensus graph is the circulant one of jumps 2^m: symmetric,
+// no self-loops, about 2 log2 N neighbours each, connected, and regular (so the consensus point
+// of z = x - d is still the mean, the centre, and the formation is the same).
+TEST(Swap, LargeSwapsUseAConnectedRegularGraphOfLogarithmicDegree) {
+  for (int n : {257, 300, 1000, 1024}) {
+    const Eigen::MatrixXi a = power_of_two_graph(n);
+    ASSERT_EQ(a, a.transpose()) << n;
+    EXPECT_EQ(a.diagonal().sum(), 0) << n;
+    const int degree = a.row(0).sum();
+    for (int i = 0; i < n; ++i) ASSERT_EQ(a.row(i).sum(), degree) << n << " row " << i;
+    EXPECT_GE(degree, static_cast<int>(std::log2(n)));
+    EXPECT_LE(degree, 2 * static_cast<int>(std::log2(n)) + 1);
+    std::vector<int> seen(n, 0), todo = {0};
+    seen[0] = 1;
+    while (!todo.empty()) {
+      const int i = todo.back();
+      todo.pop_back();
+      for (int j = 0; j < n; ++j)
+        if (a(i, j) && !seen[j]) seen[j] = 1, todo.push_back(j);
+    }
+    EXPECT_EQ(std::count(seen.begin(), seen.end(), 1), n) << n;
+  }
+  SwapSpec sp;
+  sp.agents = 300;
+  EXPECT_STREQ(swap_graph_name(sp), "powers-of-two");
+  const Scenario s = make_swap(sp);
+  EXPECT_EQ(s.adjacency, power_of_two_graph(300));
+  EXPECT_EQ(s.controller.max_neighbours, s.adjacency.row(0).sum());
+  sp.agents = 256;
+  EXPECT_STREQ(swap_graph_name(sp), "complete");
+}
+
 }  // namespace fmpc::sim

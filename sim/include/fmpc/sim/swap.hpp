@@ -32,7 +32,18 @@ struct SwapSpec {
   //! neighbouring unperturbed starts are 2 (D + perturbation) apart, so that perturbed starts stay
   //! 2 D apart (swap_radius). 4 m is the radius of the issue's own 8-quadcopter example.
   double min_radius = 4.0;
+  //! The consensus graph: complete up to this many quadcopters (the experiment); beyond,
+  //! the circulant graph joining i to i +- 2^m mod N (m = 0, 1, ..., 2^m < N/2): about 2 log2 N
+  //! neighbours, with a spectral gap large enough that consensus still takes a few steps, where
+  //! a complete graph of 1000 would send a million messages per step. Both graphs are regular, so
+  //! the consensus point is the same (the centre), and so is the formation.
+  int complete_up_to = 256;
 };
+
+//! The circulant "powers of two" graph of SwapSpec::complete_up_to.
+Eigen::MatrixXi power_of_two_graph(int n);
+//! "complete" or "powers-of-two": the graph make_swap uses for `spec`.
+const char* swap_graph_name(const SwapSpec& spec);
 
 //! The radius of the start circle or sphere [m] (see SwapSpec::min_radius). Circle: chord
 //! 2 R sin(pi / N) between neighbours; sphere: N points of the spherical Fibonacci lattice, whose
@@ -82,6 +93,7 @@ struct SwapCell {
   double path_ratio_median = 0.0;
   double step_us_p99 = 0.0, step_us_max = 0.0;
   double fallback_share = 0.0;         //!< fallback quadcopter-steps / all
+  std::string graph;  //!< swap_graph_name
 };
 
 //! Runs every cell (shapes x agents x architectures, `runs` runs each) on `threads` threads,
@@ -89,7 +101,7 @@ struct SwapCell {
 std::vector<SwapCell> experiment_swap(const SwapOptions& options);
 //! swap.csv's text; columns shape,agents,architecture,drop,delay,runs,successes,collision_runs,
 //! min_distance,makespan_median_s,makespan_lower_bound_s,path_ratio_median,step_us_p99,
-//! step_us_max,fallback_share,radius.
+//! step_us_max,fallback_share,radius,graph.
 std::string swap_csv(const std::vector<SwapCell>& cells);
 //! The same as a table for a terminal.
 std::string swap_table(const std::vector<SwapCell>& cells);
