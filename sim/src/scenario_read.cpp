@@ -37,8 +37,11 @@ struct Parser {
   Reader r;
   Scenario s;
   std::set<std::string, std::less<>> given;  //!< full paths of the keys the file gives
+  //! Only some keys are given (with_keys): none is required, the others keep their values.
+  bool partial = false;
 
   explicit Parser(const std::string& file) : r(file) { s.source = file; }
+  Parser(const std::string& file, Scenario base) : r(file), s(std::move(base)), partial(true) {}
 
   //! The mapping at `path` ("" the top level): its keys along scenario_keys().
   void mapping(const YAML::Node& n, const std::string& path) {
@@ -56,7 +59,7 @@ struct Parser {
       if (!k->active(s)) continue;  // workspace.min while the workspace is off
       const YAML::Node v = n[std::string(k->name())];
       if (!v.IsDefined() || (v.IsNull() && k->info->has(fields::kRequired))) {
-        if (k->info->has(fields::kRequired)) r.fail(k->path, "required key is missing");
+        if (k->info->has(fields::kRequired) && !partial) r.fail(k->path, "required key is missing");
         continue;
       }
       given.insert(k->path);
@@ -88,6 +91,7 @@ struct Parser {
 
   void agents(const YAML::Node& n) {
     if (!n.IsSequence() || n.size() == 0) r.fail("agents", "expected a non-empty list of quadcopters, got " + Reader::describe(n));
+    s.agents.clear();  // a list given replaces the whole (with_keys)
     for (size_t i = 0; i < n.size(); ++i) read_item(r, n[i], Reader::index("agents", i), agent_fields(), s.agents.emplace_back());
   }
 
@@ -142,6 +146,7 @@ struct Parser {
   }
 
   void obstacles(const YAML::Node& n) {
+    s.obstacles.clear();  // a list given replaces the whole (with_keys)
     if (n.IsNull()) return;
     if (!n.IsSequence()) r.fail("obstacles", "expected a list, got " + Reader::describe(n));
     const auto& type = obstacle_field("type");
@@ -177,6 +182,7 @@ struct Parser {
     if (!n.IsMap()) r.fail("dynamics", "expected a mapping {model: kinematic | mujoco, ...}, got " + Reader::describe(n));
     const ScenarioKey& model = *find_scenario_key("dynamics.model");
     read_value(r, r.required(n, "dynamics", "model"), model.path, *model.info, model.ref(s));
+    s.dynamics.options_yaml.clear();
     if (!plant_available(s.dynamics.model)) r.fail("dynamics.model", s.dynamics.model + " is not available in this build");
     // The model's own keys (dyn/: docs/scenario.md, dynamics (mujoco)), read by its plant.
     YAML::Node rest(YAML::NodeType::Map);
@@ -284,3 +290,44 @@ Scenario read_scenario(const YAML::Node& root, const std::string& file) {
 }
 
 }  // namespace fmpc::sim::detail
+
+namespace fmpc::sim {
+
+Scenario with_keys(Scenario scenario, std::span<const std::pair<std::string, std::string>> values, const std::string& source) {
+  const detail::Reader r(source);
+  // The values as one mapping, as a file holding only them would give it.
+  YAML::Node root(YAML::NodeType::Map);
+  for (const auto& [path, text] : values) {
+    YAML::Node value;
+    try {
+      value = YAML::Load(text);
+    } catch (const YAML::Exception& e) {
+      r.fail(path, "not a valid value: " + e.msg);
+    }
+    YAML::Node node = root;
+    size_t begin = 0;
+    for (;;) {
+      const size_t dot = path.find('.', begin);
+      const std::string part = path.substr(begin, dot == std::string::npos ? std::string::npos : dot - begin);
+      if (part.empty()) r.fail(path, "is not a key path (keys joined by '.')");
+      if (dot == std::string::npos) {
+        if (node[part].IsDefined()) r.fail(path, "is given twice");
+        node[part] = value;
+        break;
+      }
+      if (!node[part].IsDefined()) node[part] = YAML::Node(YAML::NodeType::Map);
+      if (!node[part].IsMap()) r.fail(path, "is given twice (its mapping " + path.substr(0, dot) + " is given as a value)");
+      node.reset(node[part]);  // reset: rebinds the handle (operator= would assign the node)
+      begin = dot + 1;
+    }
+  }
+  detail::Parser p(source, std::move(scenario));
+  try {
+    p.mapping(root, "");
+  } catch (const YAML::Exception& e) {
+    throw ScenarioError(source + ": " + e.what());
+  }
+  return std::move(p.s);
+}
+
+}  // namespace fmpc::sim

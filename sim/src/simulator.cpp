@@ -49,6 +49,15 @@ Eigen::Vector3d gaussian3(std::uint64_t seed, std::uint64_t k, std::uint64_t i, 
   return {r0 * std::cos(kTwoPi * u[1]), r0 * std::sin(kTwoPi * u[1]), r1 * std::cos(kTwoPi * u[3])};
 }
 
+}  // namespace
+
+Eigen::Vector3d measurement_noise(const Scenario& sc, int step, int receiver, int sender) {
+  return sc.noise.position_stddev * gaussian3(sc.seed, static_cast<std::uint64_t>(step), static_cast<std::uint64_t>(receiver),
+                                              static_cast<std::uint64_t>(sender));
+}
+
+namespace {
+
 //! Persistent workers for phase 1: run(fn) calls fn(worker) on every worker, the caller being
 //! worker 0, and returns when all are done. No allocation per call.
 class Workers {

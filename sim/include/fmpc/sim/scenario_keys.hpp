@@ -9,6 +9,7 @@
 #include <span>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace fmpc::sim {
@@ -37,6 +38,15 @@ struct ScenarioKey {
 std::span<const ScenarioKey> scenario_keys();
 //! The key at `path` (null if none).
 const ScenarioKey* find_scenario_key(std::string_view path);
+
+//! `scenario` with some keys set as a file sets them (the Python bindings' with_overrides and
+//! settings dictionaries): `values` are (path, value as YAML) pairs, ("controller.collision.margin",
+//! "0.1"), ("controller.collision", "{margin: 0.1}"), ("seed", "3"). Only the keys given change; a
+//! mapping's keys are read as a file's (formulation before its siblings, workspace on when given,
+//! none required); a list (agents, obstacles), the graph or dynamics replaces the whole. Each value
+//! is checked as it enters; what needs the whole scenario is not (validate_scenario does it).
+//! Throws ScenarioError "<source>: <path>: <problem>".
+Scenario with_keys(Scenario scenario, std::span<const std::pair<std::string, std::string>> values, const std::string& source);
 //! The keys of each quadcopter (agents[i].<key>) and of each obstacle (obstacles[k].<key>).
 std::span<const fields::Field<AgentSpec>> agent_fields();
 std::span<const fields::Field<Obstacle>> obstacle_fields();

@@ -75,6 +75,11 @@ class Simulator {
   std::unique_ptr<Impl> impl_;
 };
 
+//! The noise the simulator adds to x_j(k) when quadcopter `receiver` measures quadcopter `sender`
+//! at step k (its message's position, and its sensed one): noise.position_stddev * N(0, I3) [m], a
+//! pure function of (seed, k, receiver, sender), so another simulator can pass the same messages.
+Eigen::Vector3d measurement_noise(const Scenario& scenario, int step, int receiver, int sender);
+
 //! max over pairs |(x_i - d_i) - (x_j - d_j)| [m]: the formation error (0 = formation reached).
 double formation_error(std::span<const Eigen::Vector3d> positions, const std::vector<AgentSpec>& agents);
 
