@@ -32,9 +32,24 @@ else
   echo "setup: all system dependencies present"
 fi
 
+# import fmpc from /usr/bin/python3 in any folder (docs/python.md): a .pth file in the site
+# folder Debian keeps for local packages, /usr/local/lib/python3.X/dist-packages (on the
+# sys.path of /usr/bin/python3, untouched by apt), names the folder where the release build
+# assembles the package, build/release/python (python/CMakeLists.txt). Written only if different.
+repo="$(cd "$(dirname "$0")/.." && pwd)"
+site_dir=$(/usr/bin/python3 -c 'import site; print(site.getsitepackages()[0])')
+pth="$site_dir/formation_mpc.pth"
+if [ "$(cat "$pth" 2>/dev/null)" != "$repo/build/release/python" ]; then
+  echo "setup: $pth -> $repo/build/release/python (import fmpc)"
+  sudo_cmd=()
+  [ "$(id -u)" -eq 0 ] || sudo_cmd=(sudo)
+  "${sudo_cmd[@]}" mkdir -p "$site_dir"
+  echo "$repo/build/release/python" | "${sudo_cmd[@]}" tee "$pth" >/dev/null
+fi
+
 # The viewer's npm packages (three.js, esbuild, playwright-core), exactly as locked. node_modules
 # keeps a copy of the lock npm installed from: equal means nothing to do. Never downloads a browser.
-viewer="$(cd "$(dirname "$0")/.." && pwd)/viewer"
+viewer="$repo/viewer"
 if ! cmp -s "$viewer/package-lock.json" "$viewer/node_modules/.package-lock.json.installed"; then
   echo "setup: npm ci in viewer/"
   (cd "$viewer" && npm ci --no-audit --no-fund --loglevel=error)

@@ -61,6 +61,9 @@ PyTypeObject* g_obstacle_type = nullptr;  //!< fmpc.Obstacle
 PyTypeObject* g_output_type = nullptr;    //!< fmpc.StepOutput
 PyObject* g_status[3] = {};               //!< "optimal", "relaxed", "fallback" (interned)
 PyObject* g_kw[5] = {};                   //!< "time", "position", "messages", "sensed", "obstacles" (interned)
+//! C++ steps running now (GIL released), and the most seen at once since the last query: the GIL
+//! test's evidence that two threads were inside Controller.step together.
+std::atomic<int> g_in_step{0}, g_most_in_step{0};
 
 //! The C++ object of a pybind11 instance of a type we bound (null if not initialised).
 template <class T>
@@ -82,7 +85,6 @@ struct StepOutputObject {
   PyObject* owner;             //!< the fmpc.Controller (its buffers hold plan and predicted)
   PyController* ctrl;
   std::uint64_t step;          //!< ctrl->steps when made
-  PyObject* command_view;      //!< cached (3,) view of command
 };
 
 StepOutputObject* as_output(PyObject* o) { return reinterpret_cast<StepOutputObject*>(o); }
@@ -90,20 +92,14 @@ StepOutputObject* as_output(PyObject* o) { return reinterpret_cast<StepOutputObj
 void output_dealloc(PyObject* self) {
   PyTypeObject* tp = Py_TYPE(self);
   Py_XDECREF(as_output(self)->owner);
-  Py_XDECREF(as_output(self)->command_view);
   tp->tp_free(self);
   Py_DECREF(tp);
 }
 
 PyObject* output_command(PyObject* self, void*) {
-  StepOutputObject* o = as_output(self);
-  if (o->command_view == nullptr) {
-    const Py_intptr_t dims[1] = {3};
-    o->command_view = raw_view(o->command, 1, dims, self);
-    if (o->command_view == nullptr) return nullptr;
-  }
-  Py_INCREF(o->command_view);
-  return o->command_view;
+  // A new view each time (not cached: a cached view would hold its base, this output, in a cycle).
+  const Py_intptr_t dims[1] = {3};
+  return raw_view(as_output(self)->command, 1, dims, self);
 }
 
 PyObject* stale(const char* what) {
@@ -325,7 +321,12 @@ PyObject* step_impl(PyObject* self, PyObject* const* args, Py_ssize_t nargs, PyO
 
   PyThreadState* ts = PyEval_SaveThread();  // the C++ step never throws and never touches Python
   const auto t0 = cpp_ns != nullptr ? std::chrono::steady_clock::now() : std::chrono::steady_clock::time_point{};
+  const int inside = g_in_step.fetch_add(1, std::memory_order_relaxed) + 1;
+  for (int most = g_most_in_step.load(std::memory_order_relaxed);
+       inside > most && !g_most_in_step.compare_exchange_weak(most, inside, std::memory_order_relaxed);) {
+  }
   const StepOutput& out = pc->c->step(in);
+  g_in_step.fetch_sub(1, std::memory_order_relaxed);
   if (cpp_ns != nullptr) *cpp_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0).count();
   PyEval_RestoreThread(ts);
 
@@ -344,7 +345,6 @@ PyObject* step_impl(PyObject* self, PyObject* const* args, Py_ssize_t nargs, PyO
   o->owner = self;
   o->ctrl = pc;
   o->step = pc->steps;
-  o->command_view = nullptr;
   return r;
 }
 
@@ -613,6 +613,9 @@ The message to broadcast after a step: AgentMessage(id, stamp=time, position, pl
 last step's time, plan=the last step's plan (none in the decentralized architecture)).
 time [s], position [x, y, z] [m].
 )doc");
+  m.def(
+      "_most_concurrent_steps", [] { return g_most_in_step.exchange(0); },
+      "The most Controller.step calls seen inside the C++ step at once (GIL released) since the last call; resets it.");
   add_method(cls, &g_step_def);
   add_method(cls, &g_step_timed_def);
 }

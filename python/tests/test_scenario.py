@@ -54,12 +54,12 @@ def test_parse_equals_load_and_to_yaml_equals_fmpc_run(tmp_path):
 @pytest.mark.parametrize(
     "text, message",
     [
-        ("dt: 0.1\n", "inline.yaml: agents: required key is missing"),
-        ("dt: -1\nagents: [{position: [0, 0, 1]}]\n", "inline.yaml: dt: "),
-        ("dt: 0.1\nagents: [{position: [0, 0]}]\n", "inline.yaml: agents[0].position: "),
-        ("dt: 0.1\nagents: [{position: [0, 0, 1]}]\ncontroller: {collision: {margin: x}}\n",
+        ("dt: 0.1\nduration: 1\n", "inline.yaml: agents: required key is missing"),
+        ("dt: -1\nduration: 1\nagents: [{position: [0, 0, 1], displacement: [0, 0, 0]}]\n", "inline.yaml: dt: "),
+        ("dt: 0.1\nduration: 1\nagents: [{position: [0, 0]}]\n", "inline.yaml: agents[0].position: "),
+        ("dt: 0.1\nduration: 1\ngraph: complete\nagents: [{position: [0, 0, 1], displacement: [0, 0, 0]}]\ncontroller: {collision: {margin: x}}\n",
          "inline.yaml: controller.collision.margin: "),
-        ("dt: 0.1\nagents: [{position: [0, 0, 1]}]\nbogus: 1\n", "inline.yaml: bogus: "),
+        ("dt: 0.1\nduration: 1\nagents: [{position: [0, 0, 1], displacement: [0, 0, 0]}]\nbogus: 1\n", "inline.yaml: unknown key 'bogus'"),
         ("[1, 2", "inline.yaml: "),
     ],
 )
@@ -74,7 +74,7 @@ def test_load_errors(tmp_path):
     with pytest.raises(fmpc.ScenarioError, match="nothere.yaml"):
         fmpc.load_scenario(tmp_path / "nothere.yaml")
     bad = tmp_path / "bad.yaml"
-    bad.write_text("dt: 0.1\nagents: [{position: [0, 0, .nan]}]\n")
+    bad.write_text("dt: 0.1\nduration: 1\nagents: [{position: [0, 0, .nan]}]\n")
     with pytest.raises(fmpc.ScenarioError, match=r"bad.yaml: agents\[0\]\.position"):
         fmpc.load_scenario(bad)
     with pytest.raises(TypeError):
@@ -89,13 +89,13 @@ def test_with_overrides_through_the_key_table():
     # nested dicts are the same keys
     n = sc.with_overrides({"controller": {"collision": {"margin": 0.1}}, "seed": 3})
     assert n.to_yaml() == o.to_yaml()
-    # every other key is the file's: the overridden YAML text equals the file with the lines changed
-    expected = sc.to_yaml().replace("seed: 1\n", "seed: 3\n")
-    margin = sc.get("controller.collision.margin")
-    expected = expected.replace(f"margin: {margin:g}\n", "margin: 0.1\n")
-    assert o.to_yaml() == expected
+    # every other key is the file's
+    a, b = sc.to_dict(), o.to_dict()
+    assert b["seed"] == 3 and b["controller"]["collision"]["margin"] == 0.1
+    b["seed"], b["controller"]["collision"]["margin"] = a["seed"], a["controller"]["collision"]["margin"]
+    assert a == b
     # a list replaces the whole; numpy values are values
-    two = sc.with_overrides({"agents": [{"position": np.array([0.0, 0, 1])}, {"position": [2, 0, 1]}], "graph": "complete"})
+    two = sc.with_overrides({"agents": [{"position": np.array([0.0, 0, 1]), "displacement": [0, 0, 0]}, {"position": [2, 0, 1], "displacement": [1, 0, 0]}], "graph": "complete"})
     assert two.size == 2 and two.agents[1].position.tolist() == [2, 0, 1]
     assert sc.with_overrides({"obstacles": []}).obstacles == ()
     # formulation first, then its siblings (paper's defaults, then the given margin)
@@ -110,7 +110,7 @@ def test_with_overrides_through_the_key_table():
     [
         ({"controller.collision.margin": -1}, "controller.collision.margin: "),
         ({"controller.collision.margin": "wide"}, "controller.collision.margin: "),
-        ({"controller.nope": 1}, "controller.nope: "),
+        ({"controller.nope": 1}, "controller: unknown key 'nope'"),
         ({"seed": 1.5}, "seed: "),
         ({"dt": float("nan")}, "dt: "),
         ({"controller.collision": 1}, "controller.collision: "),
