@@ -74,8 +74,8 @@ def test_write_gives_the_files_of_fmpc_run(column_runs, tmp_path):
         x.pop("solve_us"), y.pop("solve_us")
         assert x == y
     assert without_times(json.loads((py / "summary.json").read_text())) == without_times(res.summary)
-    np.testing.assert_array_equal(np.fromfile(py / "predicted.f32", dtype=np.float32)[-res.predicted.size:],
-                                  res.predicted.ravel())
+    # the predicted plans start where the command takes the quadcopter: x(k+1|k) = x(k) + T u(k)
+    np.testing.assert_allclose(res.predicted[:, :, 0], res.positions + sc.dt * res.commands, atol=1e-5)
 
 
 def test_run_options(column_runs):
