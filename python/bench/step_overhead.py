@@ -11,9 +11,7 @@ fmpc.run. Prints medians, p90 and max [us] and the machine's load (uptime).
 """
 
 import argparse
-import os
 import pathlib
-import statistics
 import subprocess
 import time
 

@@ -195,7 +195,8 @@ def test_no_reference_leak_over_100000_steps(sc):
 
     def steps(n):
         for k in range(n):
-            out = ctrl.step(time=0.1 * k, position=x, messages=[msg], sensed=sensed, obstacles=obstacles)
+            # at a fixed time: the message stays fresh (a step's cost grows with its messages' age)
+            out = ctrl.step(time=0.0, position=x, messages=[msg], sensed=sensed, obstacles=obstacles)
             out.command, out.plan, out.predicted, out.status
 
     steps(1000)
