@@ -11,7 +11,7 @@ packages=(
   cyclonedds-dev cyclonedds-tools openssl iproute2
   libmujoco-dev libqhull-dev libegl-dev libgl-dev ffmpeg
   python3 python3-matplotlib python3-numpy python3-yaml
-  python3-dev pybind11-dev python3-pytest
+  python3-dev pybind11-dev python3-pytest python3-venv
   chromium chromium-driver
 )
 # Node.js for the viewer (view/ bundles viewer/ at build time; its tests drive Chromium with

@@ -35,6 +35,6 @@ def test_own_simulator(tmp_path):
 def test_margin_sweep(tmp_path):
     out = run("margin_sweep.py", SCENARIOS / "table1_2.yaml", "--margins", "0,0.1", "--seeds", 2, "--threads", 2,
               cwd=tmp_path)
-    rows = re.findall(r"^\s+(\d\.\d{3})\s+(\d+)%\s+(\d+\.\d{3})$", out, re.M)
+    rows = re.findall(r"^\s+(\d\.\d{3})\s+(\d+)%\s+(\d+\.\d{3})\s+(\S+)$", out, re.M)
     assert [r[0] for r in rows] == ["0.000", "0.100"], out
     assert all(0 <= int(r[1]) <= 100 for r in rows)
