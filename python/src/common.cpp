@@ -33,7 +33,7 @@ bool finite_or_error(double v, const char* what) {
   return false;
 }
 
-//! The number at `o` without the finiteness check; false with a TypeError.
+//! The number at `o` without the finiteness check; false with a ValueError.
 bool any_number(PyObject* o, const char* what, double& out) {
   if (PyFloat_CheckExact(o)) {
     out = PyFloat_AS_DOUBLE(o);
@@ -42,7 +42,7 @@ bool any_number(PyObject* o, const char* what, double& out) {
   out = PyFloat_AsDouble(o);
   if (out == -1.0 && PyErr_Occurred()) {
     PyErr_Clear();
-    PyErr_Format(PyExc_TypeError, "%s: expected a number, got %s", what, describe(o).c_str());
+    PyErr_Format(PyExc_ValueError, "%s: expected a number, got %s", what, describe(o).c_str());
     return false;
   }
   return true;

@@ -23,7 +23,7 @@ namespace py = pybind11;
 
 // ---- numbers and vectors in ----------------------------------------------------------------
 
-//! A finite number; throws py::value_error("<what>: ...") or py::type_error for a non-number.
+//! A finite number; throws (a Python ValueError) "<what>: ..." for a non-number or a non-finite one.
 double number(py::handle h, const std::string& what);
 //! [x, y, z]: a sequence or 1-D array of 3 finite numbers [unit]; throws py::value_error naming what.
 Eigen::Vector3d vec3(py::handle h, const std::string& what);

@@ -180,7 +180,7 @@ bool read_messages(PyController& pc, PyObject* seq, size_t& count) {
   count = 0;
   if (seq == nullptr || seq == Py_None) return true;
   if (!PyList_Check(seq) && !PyTuple_Check(seq)) {
-    PyErr_Format(PyExc_TypeError, "messages: expected a list of fmpc.AgentMessage, got %s", Py_TYPE(seq)->tp_name);
+    PyErr_Format(PyExc_ValueError, "messages: expected a list of fmpc.AgentMessage, got %s", Py_TYPE(seq)->tp_name);
     return false;
   }
   const bool list = PyList_Check(seq);
@@ -190,7 +190,7 @@ bool read_messages(PyController& pc, PyObject* seq, size_t& count) {
     PyObject* item = list ? PyList_GET_ITEM(seq, k) : PyTuple_GET_ITEM(seq, k);
     const AgentMessage* msg = PyObject_TypeCheck(item, g_message_type) ? cpp_of<AgentMessage>(item) : nullptr;
     if (msg == nullptr) {
-      PyErr_Format(PyExc_TypeError, "messages[%zd]: expected an fmpc.AgentMessage, got %s", k, Py_TYPE(item)->tp_name);
+      PyErr_Format(PyExc_ValueError, "messages[%zd]: expected an fmpc.AgentMessage, got %s", k, Py_TYPE(item)->tp_name);
       return false;
     }
     AgentMessage& dst = pc.inbox[static_cast<size_t>(k)];  // the header and the valid plan entries only
@@ -209,7 +209,7 @@ bool read_sensed(PyController& pc, PyObject* seq, size_t& count) {
   count = 0;
   if (seq == nullptr || seq == Py_None) return true;
   if (!PyList_Check(seq) && !PyTuple_Check(seq)) {
-    PyErr_Format(PyExc_TypeError, "sensed: expected a list of (id, [x, y, z]), got %s", Py_TYPE(seq)->tp_name);
+    PyErr_Format(PyExc_ValueError, "sensed: expected a list of (id, [x, y, z]), got %s", Py_TYPE(seq)->tp_name);
     return false;
   }
   const bool list = PyList_Check(seq);
@@ -247,7 +247,7 @@ bool read_obstacles(PyController& pc, PyObject* seq) {
   }
   if (seq == pc.obstacles_seen) return true;  // the same tuple (sc.obstacles): immutable, already read
   if (!PyList_Check(seq) && !PyTuple_Check(seq)) {
-    PyErr_Format(PyExc_TypeError, "obstacles: expected a list of fmpc.Obstacle, got %s", Py_TYPE(seq)->tp_name);
+    PyErr_Format(PyExc_ValueError, "obstacles: expected a list of fmpc.Obstacle, got %s", Py_TYPE(seq)->tp_name);
     return false;
   }
   const bool list = PyList_Check(seq);
@@ -257,7 +257,7 @@ bool read_obstacles(PyController& pc, PyObject* seq) {
     PyObject* item = list ? PyList_GET_ITEM(seq, k) : PyTuple_GET_ITEM(seq, k);
     const Obstacle* o = PyObject_TypeCheck(item, g_obstacle_type) ? cpp_of<Obstacle>(item) : nullptr;
     if (o == nullptr) {
-      PyErr_Format(PyExc_TypeError, "obstacles[%zd]: expected an fmpc.Obstacle, got %s", k, Py_TYPE(item)->tp_name);
+      PyErr_Format(PyExc_ValueError, "obstacles[%zd]: expected an fmpc.Obstacle, got %s", k, Py_TYPE(item)->tp_name);
       return false;
     }
     pc.obstacles[static_cast<size_t>(k)] = *o;
@@ -380,8 +380,9 @@ PyMethodDef g_step_def = {
     "  obstacles  a list or tuple of fmpc.Obstacle (sc.obstacles: the same tuple is read once).\n"
     "Returns command [m/s] (3,), plan [m/s] (Hu, 3), predicted [m] (Hp, 3), status, solve_us [us].\n"
     "Releases the GIL during the C++ step; allocates nothing beyond the returned StepOutput and the\n"
-    "views made when plan/predicted are read. Raises ValueError for a wrong shape or a non-finite\n"
-    "number, TypeError for a wrong type; never returns NaN."};
+    "views made when plan/predicted are read. Raises ValueError for a bad argument (a wrong shape\n"
+    "or type, a non-finite number), TypeError for a wrong call (missing or unknown keywords);\n"
+    "never returns NaN."};
 PyMethodDef g_step_timed_def = {
     "_step_timed", fastcall(&controller_step_timed), METH_FASTCALL | METH_KEYWORDS,
     "step() that also returns the wall time of the C++ step alone [ns]: (StepOutput, ns). For the overhead benchmark."};

@@ -141,14 +141,14 @@ def test_step_errors(sc):
         (dict(time=0.0, position=[0, float("nan"), 0]), ValueError, r"position\[1\]: nan is not finite"),
         (dict(time=0.0, position=np.array([0, 0, np.inf])), ValueError, r"position\[2\]: inf is not finite"),
         (dict(time=float("nan"), position=x), ValueError, "time: nan is not finite"),
-        (dict(time="0", position=x), TypeError, "time: expected a number"),
+        (dict(time="0", position=x), ValueError, "time: expected a number"),
         (dict(time=0.0, position="abc"), ValueError, "position: expected"),
-        (dict(time=0.0, position=x, messages=[1]), TypeError, r"messages\[0\]: expected an fmpc.AgentMessage"),
-        (dict(time=0.0, position=x, messages=5), TypeError, "messages: expected a list"),
+        (dict(time=0.0, position=x, messages=[1]), ValueError, r"messages\[0\]: expected an fmpc.AgentMessage"),
+        (dict(time=0.0, position=x, messages=5), ValueError, "messages: expected a list"),
         (dict(time=0.0, position=x, sensed=[(1, [0, 0])]), ValueError, r"sensed\[0\] position: expected"),
         (dict(time=0.0, position=x, sensed=[(-1, [0, 0, 0])]), ValueError, r"sensed\[0\]: the id must be"),
         (dict(time=0.0, position=x, sensed=[[0, 0, 0]]), ValueError, r"sensed\[0\]: expected \(id, \[x, y, z\]\)"),
-        (dict(time=0.0, position=x, obstacles=[1]), TypeError, r"obstacles\[0\]: expected an fmpc.Obstacle"),
+        (dict(time=0.0, position=x, obstacles=[1]), ValueError, r"obstacles\[0\]: expected an fmpc.Obstacle"),
         (dict(time=0.0, position=x, wind=1), TypeError, "unexpected keyword argument 'wind'"),
     ]
     for kwargs, kind, message in cases:
