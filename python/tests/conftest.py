@@ -5,6 +5,7 @@ import os
 import pathlib
 import subprocess
 import sys
+import threading
 
 import pytest
 
@@ -35,6 +36,27 @@ def run_python(code, env=None, check=True):
     if check and p.returncode != 0:
         raise AssertionError(f"python: exit {p.returncode}\n{p.stdout}\n{p.stderr}")
     return p
+
+
+def count_while(work):
+    """Runs work() on a thread and counts this thread's iterations until it returns. Each
+    iteration releases the GIL (Event.wait) and needs it back: if work() held the GIL in C++, the
+    count would be 0 or 1 (this thread waits for `started` first, so it cannot count before)."""
+    started, done = threading.Event(), threading.Event()
+
+    def target():
+        started.set()
+        work()
+        done.set()
+
+    t = threading.Thread(target=target)
+    t.start()
+    started.wait()
+    ticks = 0
+    while not done.wait(0.0002):
+        ticks += 1
+    t.join()
+    return ticks
 
 
 @pytest.fixture

@@ -6,9 +6,8 @@ import csv
 import pytest
 
 import fmpc
-from conftest import run_cli
+from conftest import count_while, run_cli
 
-TIMES = ("median_solve_us", "p99_solve_us", "max_solve_us", "solve_us")  # wall-clock columns
 
 
 def cli_rows(name, tmp_path, *args):
@@ -61,3 +60,7 @@ def test_horizon_and_reference(tmp_path):
 def test_errors(kwargs, message):
     with pytest.raises(ValueError, match=message):
         fmpc.experiment.table1(**kwargs)
+
+
+def test_experiments_release_the_gil():
+    assert count_while(lambda: fmpc.experiment.table1(runs=2, agents=[2], formulation="robust")) >= 5

@@ -3,13 +3,12 @@ files), and the GIL released while they fly."""
 
 import csv
 import json
-import threading
 
 import numpy as np
 import pytest
 
 import fmpc
-from conftest import SCENARIOS, run_cli
+from conftest import SCENARIOS, count_while, run_cli
 
 COLUMN = SCENARIOS / "gazebo_column.yaml"
 
@@ -127,27 +126,6 @@ def test_simulator_step_by_step(column_runs):
     np.testing.assert_array_equal(sim.result().positions, res.positions)
     assert sim.scenario.to_yaml() == sc.to_yaml()
     np.testing.assert_array_equal(fmpc.Simulator(sc, predicted=False).run().positions, res.positions)
-
-
-def count_while(work):
-    """Runs work() on a thread and counts this thread's iterations until it returns. Each
-    iteration releases the GIL (Event.wait) and needs it back: if work() held the GIL in C++, the
-    count would be 0 or 1 (this thread waits for `started` first, so it cannot count before)."""
-    started, done = threading.Event(), threading.Event()
-
-    def target():
-        started.set()
-        work()
-        done.set()
-
-    t = threading.Thread(target=target)
-    t.start()
-    started.wait()
-    ticks = 0
-    while not done.wait(0.0002):
-        ticks += 1
-    t.join()
-    return ticks
 
 
 def test_run_releases_the_gil():
