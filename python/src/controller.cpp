@@ -380,9 +380,9 @@ PyMethodDef g_step_def = {
     "  obstacles  a list or tuple of fmpc.Obstacle (sc.obstacles: the same tuple is read once).\n"
     "Returns command [m/s] (3,), plan [m/s] (Hu, 3), predicted [m] (Hp, 3), status, solve_us [us].\n"
     "Releases the GIL during the C++ step; allocates nothing beyond the returned StepOutput and the\n"
-    "views made when plan/predicted are read. Raises ValueError for a bad argument (a wrong shape\n"
-    "or type, a non-finite number), TypeError for a wrong call (missing or unknown keywords);\n"
-    "never returns NaN."};
+    "views made when command, plan, predicted are read. Raises ValueError for a bad argument (a\n"
+    "wrong shape or type, a non-finite number), TypeError for a wrong call (missing or unknown\n"
+    "keywords); never returns NaN."};
 PyMethodDef g_step_timed_def = {
     "_step_timed", fastcall(&controller_step_timed), METH_FASTCALL | METH_KEYWORDS,
     "step() that also returns the wall time of the C++ step alone [ns]: (StepOutput, ns). For the overhead benchmark."};
