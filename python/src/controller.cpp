@@ -420,7 +420,7 @@ ControllerSettings settings_from(py::handle h, const FormationData& f) {
   return c;
 }
 
-FormationData make_formation(long id, py::handle displacement, py::handle neighbours, py::handle displacements, py::handle reference) {
+FormationData make_formation(long id, py::object displacement, py::object neighbours, py::object displacements, py::object reference) {
   FormationData f;
   if (id < 0 || id > std::numeric_limits<std::int32_t>::max()) throw py::value_error("id: " + std::to_string(id) + " must be in [0, 2^31)");
   f.id = static_cast<std::int32_t>(id);
@@ -460,7 +460,7 @@ py::dict displacement_dict(const FormationData& f) {
   return d;
 }
 
-AgentMessage make_message(long id, py::handle stamp, py::handle position, py::handle plan_stamp, py::handle plan) {
+AgentMessage make_message(long id, py::object stamp, py::object position, py::object plan_stamp, py::object plan) {
   AgentMessage msg;
   if (id < 0 || id > std::numeric_limits<std::int32_t>::max()) throw py::value_error("id: " + std::to_string(id) + " must be in [0, 2^31)");
   msg.id = static_cast<std::int32_t>(id);
@@ -579,7 +579,7 @@ Units: time, stamps, dt [s]; positions, displacements, distances [m]; command an
 velocities [m/s]; predicted positions [m]; solve_us [us]. The model is the paper's single
 integrator x(k+1) = x(k) + T u(k) (Eq. 6).
 )doc");
-  cls.def(py::init([](py::handle settings, const FormationData& formation) {
+  cls.def(py::init([](py::object settings, const FormationData& formation) {
             auto pc = std::make_unique<PyController>();
             const ControllerSettings s = settings_from(settings, formation);
             pc->c = std::make_unique<Controller>(s, formation);  // std::invalid_argument: ValueError
@@ -601,7 +601,7 @@ integrator x(k+1) = x(k) + T u(k) (Eq. 6).
       .def_property_readonly("steps", [](const PyController& c) { return c.steps; }, "Steps taken so far.")
       .def(
           "message",
-          [](PyController& c, py::handle time, py::handle position) {
+          [](PyController& c, py::object time, py::object position) {
             StepInput in;
             in.time = number(time, "time");
             in.position = vec3(position, "position");

@@ -19,7 +19,7 @@ namespace {
 namespace fs = std::filesystem;
 
 py::tuple experiment(const std::string& name, int runs, const std::vector<int>& agents, const std::vector<std::string>& formulations,
-                     int threads, py::handle out) {
+                     int threads, py::object out) {
   if (name != "table1" && name != "horizon" && name != "reference")
     throw py::value_error("experiment: '" + name + "' is not one of table1, horizon, reference");
   if (runs < 0) throw py::value_error("runs: " + std::to_string(runs) + " must be at least 1");

@@ -55,7 +55,7 @@ struct RunState {
   }
 };
 
-std::shared_ptr<RunState> start(const PyScenario& p, py::handle seed, int threads, int log_every, bool predicted) {
+std::shared_ptr<RunState> start(const PyScenario& p, py::object seed, int threads, int log_every, bool predicted) {
   auto st = std::make_shared<RunState>();
   if (seed.is_none()) {
     st->sc = p.s;
@@ -119,7 +119,7 @@ PyResult result_of(const std::shared_ptr<RunState>& st) {
   return PyResult{st};
 }
 
-py::object write(const PyResult& r, py::handle out_dir, bool plot) {
+py::object write(const PyResult& r, py::object out_dir, bool plot) {
   const std::string out = py::str(py::module_::import("os").attr("fspath")(out_dir)).cast<std::string>();
   const RunState& st = *r.st;
   sim::write_run(out, *st.sc, r.tr(), *st.summary);  // trajectory.csv, summary.json, scenario.yaml
@@ -225,7 +225,7 @@ step is recorded, then all move (phase 2). After it, positions and time are the 
 x(k+1), t_{k+1}, and commands, statuses and solve_us those of the step just taken (u(k)); the
 last step() computes u(K) and returns False without moving. Units: [m], [m/s], [s].
 )doc")
-      .def(py::init([](const PyScenario& p, py::handle seed, int threads, int log_every, bool predicted) {
+      .def(py::init([](const PyScenario& p, py::object seed, int threads, int log_every, bool predicted) {
              return PySimulator{start(p, seed, threads, log_every, predicted)};
            }),
            py::arg("scenario"), py::arg("seed") = py::none(), py::arg("threads") = 1, py::arg("log_every") = 1,
@@ -268,7 +268,7 @@ last step() computes u(K) and returns False without moving. Units: [m], [m/s], [
 
   m.def(
       "run",
-      [](const PyScenario& p, py::handle seed, int threads, int log_every, bool predicted) {
+      [](const PyScenario& p, py::object seed, int threads, int log_every, bool predicted) {
         auto st = start(p, seed, threads, log_every, predicted);
         run_to_end(*st);
         return result_of(st);

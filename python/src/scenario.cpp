@@ -114,11 +114,11 @@ Make one with Obstacle.sphere(center, radius), Obstacle.cylinder([x, y], radius)
 vertical column) or Obstacle.box(min, max). Immutable. Units: metres.
 )doc")
       .def_static(
-          "sphere", [](py::handle c, py::handle r) { return Obstacle::sphere(vec3(c, "center"), radius_of(r)); },
+          "sphere", [](py::object c, py::object r) { return Obstacle::sphere(vec3(c, "center"), radius_of(r)); },
           py::arg("center"), py::arg("radius"), "A sphere: center [x, y, z] [m], radius >= 0 [m].")
       .def_static(
           "cylinder",
-          [](py::handle c, py::handle r) {
+          [](py::object c, py::object r) {
             const auto seq = py::reinterpret_borrow<py::sequence>(c);
             if (!py::isinstance<py::sequence>(c) || seq.size() != 2)
               throw py::value_error("center: expected [x, y] (2 numbers) for a cylinder");
@@ -127,7 +127,7 @@ vertical column) or Obstacle.box(min, max). Immutable. Units: metres.
           py::arg("center"), py::arg("radius"), "An infinite vertical column: axis through center [x, y] [m], radius >= 0 [m].")
       .def_static(
           "box",
-          [](py::handle lo, py::handle hi) {
+          [](py::object lo, py::object hi) {
             const Eigen::Vector3d a = vec3(lo, "min"), b = vec3(hi, "max");
             for (int i = 0; i < 3; ++i)
               if (a[i] > b[i]) throw py::value_error("min[" + std::to_string(i) + "]: " + fields::number_text(a[i]) + " must not exceed max");
@@ -141,11 +141,11 @@ vertical column) or Obstacle.box(min, max). Immutable. Units: metres.
       .def_property_readonly("min", [](const Obstacle& o) { return array3(o.min); }, "Box lower corner [m], (3,).")
       .def_property_readonly("max", [](const Obstacle& o) { return array3(o.max); }, "Box upper corner [m], (3,).")
       .def(
-          "clearance", [](const Obstacle& o, py::handle p, bool planar) { return clearance(o, vec3(p, "position"), planar); },
+          "clearance", [](const Obstacle& o, py::object p, bool planar) { return clearance(o, vec3(p, "position"), planar); },
           py::arg("position"), py::arg("planar") = true,
           "Distance from position [x, y, z] to the obstacle [m], 0 inside; in the x-y plane when planar.")
       .def(
-          "nearest_point", [](const Obstacle& o, py::handle p, bool planar) { return array3(nearest_point(o, vec3(p, "position"), planar)); },
+          "nearest_point", [](const Obstacle& o, py::object p, bool planar) { return array3(nearest_point(o, vec3(p, "position"), planar)); },
           py::arg("position"), py::arg("planar") = true, "The obstacle's point nearest to position [m], (3,).")
       .def("__repr__", &obstacle_repr);
 
@@ -244,7 +244,7 @@ Made by fmpc.load_scenario(path) or fmpc.parse_scenario(text); every key is chec
           "The resolved scenario as YAML, every key explicit: what `fmpc run` writes to scenario.yaml.")
       .def(
           "with_overrides",
-          [](const PyScenario& p, py::handle overrides) {
+          [](const PyScenario& p, py::object overrides) {
             const auto values = key_values(overrides, "");
             sim::Scenario s = sim::with_keys(sc(p), values, (sc(p).source.empty() ? "scenario" : sc(p).source) + " (overrides)");
             auto w = sim::validate_scenario(s);
@@ -289,7 +289,7 @@ position and its sensed one) [m], (3,): noise.position_stddev * N(0, I), a pure 
 
   m.def(
       "load_scenario",
-      [](py::handle path) {
+      [](py::object path) {
         const std::string file = py::str(py::module_::import("os").attr("fspath")(path)).cast<std::string>();
         std::vector<std::string> warnings;
         sim::Scenario s = sim::load_scenario(file, &warnings);
