@@ -24,10 +24,16 @@ def example():
         ("gazebo_column.yaml", {"controller.architecture": "decentralized", "duration": 5}),  # no plans shared
         ("table1_4.yaml", {"duration": 6}),
         ("five_aligned.yaml", {"duration": 4}),
+        ("reference_obstacle.yaml", {"duration": 6}),  # predefined references (Eq. 33)
+        ("gazebo_column.yaml", "uncontrolled"),  # quadcopter 1 hovers and shares a zero plan
     ],
 )
 def test_own_loop_reproduces_run(name, overrides):
     sc = fmpc.load_scenario(SCENARIOS / name)
+    if overrides == "uncontrolled":
+        agents = sc.get("agents")
+        agents[1]["controlled"] = False
+        overrides = {"agents": agents, "duration": 6}
     if overrides:
         sc = sc.with_overrides(overrides)
     xs, us = example().fly(sc)
