@@ -27,25 +27,29 @@ std::string describe(PyObject* o) {
   return std::string("a ") + type_name(o);
 }
 
-bool finite_or_error(double v, const char* what) {
-  if (std::isfinite(v)) return true;
-  PyErr_Format(PyExc_ValueError, "%s: %R is not finite", what, py::float_(v).ptr());
+//! what[index] (index < 0: what), for messages: made only when there is an error to report.
+std::string item_name(const char* what, int index) {
+  return index < 0 ? std::string(what) : std::string(what) + "[" + std::to_string(index) + "]";
+}
+
+bool not_finite(double v, const char* what, int index) {
+  PyErr_Format(PyExc_ValueError, "%s: %R is not finite", item_name(what, index).c_str(), py::float_(v).ptr());
   return false;
 }
 
-//! The number at `o` without the finiteness check; false with a ValueError.
-bool any_number(PyObject* o, const char* what, double& out) {
+//! A finite number at `o` (what[index] in the message); false with a ValueError.
+bool number_at(PyObject* o, const char* what, int index, double& out) {
   if (PyFloat_CheckExact(o)) {
     out = PyFloat_AS_DOUBLE(o);
-    return true;
+  } else {
+    out = PyFloat_AsDouble(o);
+    if (out == -1.0 && PyErr_Occurred()) {
+      PyErr_Clear();
+      PyErr_Format(PyExc_ValueError, "%s: expected a number, got %s", item_name(what, index).c_str(), describe(o).c_str());
+      return false;
+    }
   }
-  out = PyFloat_AsDouble(o);
-  if (out == -1.0 && PyErr_Occurred()) {
-    PyErr_Clear();
-    PyErr_Format(PyExc_ValueError, "%s: expected a number, got %s", what, describe(o).c_str());
-    return false;
-  }
-  return true;
+  return std::isfinite(out) || not_finite(out, what, index);
 }
 
 bool vec3_error(PyObject* o, const char* what) {
@@ -55,19 +59,14 @@ bool vec3_error(PyObject* o, const char* what) {
 
 }  // namespace
 
-bool read_number(PyObject* o, const char* what, double& out) { return any_number(o, what, out) && finite_or_error(out, what); }
+bool read_number(PyObject* o, const char* what, double& out) { return number_at(o, what, -1, out); }
 
 bool read_vec3(PyObject* o, const char* what, Eigen::Vector3d& out) {
-  char item[160];
-  auto element = [&](PyObject* e, int i) {
-    std::snprintf(item, sizeof item, "%s[%d]", what, i);
-    return read_number(e, item, out[i]);
-  };
   if (PyList_Check(o) || PyTuple_Check(o)) {
     const bool list = PyList_Check(o);
     if ((list ? PyList_GET_SIZE(o) : PyTuple_GET_SIZE(o)) != 3) return vec3_error(o, what);
     for (int i = 0; i < 3; ++i)
-      if (!element(list ? PyList_GET_ITEM(o, i) : PyTuple_GET_ITEM(o, i), i)) return false;
+      if (!number_at(list ? PyList_GET_ITEM(o, i) : PyTuple_GET_ITEM(o, i), what, i, out[i])) return false;
     return true;
   }
   const Api& api = Api::get();
@@ -78,8 +77,7 @@ bool read_vec3(PyObject* o, const char* what, Eigen::Vector3d& out) {
     if (d->type_num == Api::NPY_DOUBLE_ && (a->flags & Api::NPY_ARRAY_ALIGNED_) != 0) {  // the usual case: no Python objects
       for (int i = 0; i < 3; ++i) {
         out[i] = *reinterpret_cast<const double*>(a->data + i * a->strides[0]);
-        std::snprintf(item, sizeof item, "%s[%d]", what, i);
-        if (!finite_or_error(out[i], item)) return false;
+        if (!std::isfinite(out[i])) return not_finite(out[i], what, i);
       }
       return true;
     }
@@ -93,7 +91,7 @@ bool read_vec3(PyObject* o, const char* what, Eigen::Vector3d& out) {
   for (int i = 0; i < 3; ++i) {
     PyObject* e = PySequence_GetItem(o, i);
     if (e == nullptr) return false;
-    const bool ok = element(e, i);
+    const bool ok = number_at(e, what, i, out[i]);
     Py_DECREF(e);
     if (!ok) return false;
   }

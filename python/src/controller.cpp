@@ -231,10 +231,14 @@ bool read_sensed(PyController& pc, PyObject* seq, size_t& count) {
       PyErr_Format(PyExc_ValueError, "sensed[%zd]: the id must be an int in [0, 2^31), got %R", k, id);
       return false;
     }
-    std::snprintf(what, sizeof what, "sensed[%zd] position", k);
     SensedAgent& dst = pc.sensed[static_cast<size_t>(k)];
     dst.id = static_cast<std::int32_t>(v);
-    if (!read_vec3(pos, what, dst.position)) return false;
+    if (!read_vec3(pos, "sensed position", dst.position)) {  // again, to name the item (errors only)
+      PyErr_Clear();
+      std::snprintf(what, sizeof what, "sensed[%zd] position", k);
+      read_vec3(pos, what, dst.position);
+      return false;
+    }
   }
   count = static_cast<size_t>(n);
   return true;
