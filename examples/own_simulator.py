@@ -5,7 +5,8 @@ The loop passes each controller what `fmpc run` passes it (docs/python.md, "your
 simulator"): at step k (t_k = k dt) quadcopter i receives, from every graph neighbour j, the
 message (j, t_k, x_j(k) + noise, plan stamp t_{k-1}, plan U_j*(k-1)) - no plan at k = 0 nor in the
 decentralized architecture - senses the other quadcopters within the sensing radius, nearest
-first, and sees the obstacles within it; all compute u(k), then all move. With the kinematic
+first (the nearest max_sensed and, robust, every one within the controller's safety_reach), and
+sees the obstacles within it; all compute u(k), then all move. With the kinematic
 vehicle x(k+1) = x(k) + T u(k) (Eq. 6) it flies fmpc.run's trajectory to the last bit; --vehicle lag
 flies a different vehicle, a first-order velocity lag v' = (u - v) / tau, that the controller
 does not know about.
@@ -57,6 +58,8 @@ def fly(sc, vehicle=None, steps=None):
     .advance(u, dt) (default: Kinematic, which reproduces fmpc.run)."""
     if sc.get("controller.second_pass") or sc.get("dynamics.model") != "kinematic":
         raise ValueError("this loop passes one round of messages per step to kinematic-model scenarios")
+    if sc.get("network.drop") > 0 or sc.get("network.delay") > 0:
+        raise ValueError("this loop delivers every message at once (network: drop 0, delay 0)")
     n, dt = sc.size, sc.dt
     K = sc.steps if steps is None else min(steps, sc.steps)
     cs = sc.controller
@@ -64,6 +67,7 @@ def fly(sc, vehicle=None, steps=None):
     distributed = cs["architecture"] == "distributed"
     radius = cs["collision"]["sensing_radius"]
     max_sensed, max_obstacles = cs["max_sensed"], cs["max_obstacles"]
+    robust = cs["formulation"] == "robust"
     planar = sc.planar
     see_all_obstacles = math.isinf(radius) or not sc.obstacles
     vehicle = vehicle or Kinematic(sc.positions)
@@ -87,7 +91,10 @@ def fly(sc, vehicle=None, steps=None):
                 heard[j] = x[j] + sc.measurement_noise(k, i, j)
             messages = [fmpc.AgentMessage(j, t, heard[j], plan_stamp, plans[j] if distributed else ()) for j in nbrs[i]]
             near = sorted((d, j) for j in range(n) if j != i and (d := plane_distance(x[j], x[i], planar)) <= radius)
-            sensed = [(j, heard[j] if j in heard else x[j] + sc.measurement_noise(k, i, j)) for _, j in near[:max_sensed]]
+            count = max_sensed
+            if robust:  # the nearest max_sensed, and every one within the safety cells' reach
+                count = min(max(max_sensed, sum(d <= ctrl.safety_reach for d, _ in near)), ctrl.sensing_capacity)
+            sensed = [(j, heard[j] if j in heard else x[j] + sc.measurement_noise(k, i, j)) for _, j in near[:count]]
             if see_all_obstacles:
                 obstacles = sc.obstacles
             else:

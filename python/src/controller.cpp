@@ -603,6 +603,12 @@ integrator x(k+1) = x(k) + T u(k) (Eq. 6).
       .def_property_readonly("control_horizon", [](const PyController& c) { return c.c->settings().control_horizon; },
                              "Hu: plan has Hu rows.")
       .def_property_readonly("steps", [](const PyController& c) { return c.steps; }, "Steps taken so far.")
+      .def_property_readonly("safety_reach", [](const PyController& c) { return safety_reach(c.c->settings()); },
+                             "[m] (collision plane): the robust formulation's safety cells need every quadcopter within "
+                             "it in sensed (docs/controller.md).")
+      .def_property_readonly("sensing_capacity", [](const PyController& c) { return safety_sensing_capacity(c.c->settings()); },
+                             "How many sensed quadcopters a caller should be able to pass: max_sensed nearest first and, "
+                             "robust, every one within safety_reach, at most this many.")
       .def(
           "message",
           [](PyController& c, py::object time, py::object position) {

@@ -63,3 +63,10 @@ def test_lag_vehicle_is_another_trajectory():
     # and it still reaches the formation without collisions at the safety distance
     z = lag[-1] - sc.displacements
     assert np.linalg.norm(z[:, None] - z[None], axis=-1).max() < 0.1
+
+
+def test_own_loop_refuses_what_it_does_not_reproduce():
+    sc = fmpc.load_scenario(SCENARIOS / "gazebo_column.yaml")
+    for overrides in ({"network.drop": 0.3}, {"network.delay": 0.2}, {"controller.second_pass": True}):
+        with pytest.raises(ValueError):
+            example().fly(sc.with_overrides(overrides), steps=1)

@@ -101,6 +101,11 @@ def test_with_overrides_through_the_key_table():
     # formulation first, then its siblings (paper's defaults, then the given margin)
     p = sc.with_overrides({"controller.collision.margin": 0.2, "controller.formulation": "paper"})
     assert p.get("controller.formulation") == "paper" and p.get("controller.collision.margin") == 0.2
+    # keys the table gained later flow through unchanged (issue 13's network)
+    lossy = sc.with_overrides({"network": {"drop": 0.3, "delay": 0.2}, "network.seed": 4})
+    assert lossy.get("network") == {"drop": 0.3, "delay": 0.2, "seed": 4}
+    with pytest.raises(fmpc.ScenarioError, match=r"network.drop: "):
+        sc.with_overrides({"network.drop": 1.5})
     # every key of to_dict() goes back in unchanged
     assert sc.with_overrides(sc.to_dict()).to_yaml() == sc.to_yaml()
 
