@@ -42,8 +42,9 @@ def test_step_outputs(sc):
     assert out.status in ("optimal", "relaxed", "fallback") and out.solve_us > 0.0
     assert out.iterations >= 0 and out.constraints > 0 and out.valid
     np.testing.assert_array_equal(out.plan[0], out.command)  # u(k) is the plan's first input (robust)
-    # predicted positions integrate the plan: x(k+s+1) = x(k+s) + T u(k+s) (Eq. 6), the last input held
-    u = np.vstack([out.plan, np.repeat(out.plan[-1:], 5, axis=0)])
+    # predicted positions integrate the plan: x(k+s+1) = x(k+s) + T u(k+s) (Eq. 6); robust plans end
+    # at rest after Hu (docs/controller.md)
+    u = np.vstack([out.plan, np.zeros((5, 3))])
     np.testing.assert_allclose(out.predicted, sc.positions[0] + 0.1 * np.cumsum(u, axis=0), atol=1e-12)
     for a in (out.command, out.plan, out.predicted):
         assert not a.flags.writeable
