@@ -110,6 +110,28 @@ void Controller::Impl::cell_rows(const StepInput& in) {
   }
 }
 
+// The last word on a QP's answer (robust): its first input must lie in the velocity box and in
+// every firm cell (current positions, obstacles) to kCellCheckTolerance. The solvers are not
+// trusted to be right on every QP: a dense 3-D crowd (256 on a sphere) produced a relaxed QP whose
+// "optimal" point violated its rows by metres; the command would have flown into a neighbour.
+// O(cells), no allocation. False: the step falls back (safe_fallback).
+bool Controller::Impl::first_input_keeps_cells(const Eigen::Vector3d& x0) const {
+  constexpr double kCellCheckTolerance = 1e-6;  // [m]
+  const Eigen::Vector3d u = U.head<3>();
+  if (!u.allFinite()) return false;
+  for (int a = 0; a < 3; ++a)
+    if (u(a) < lb(a) - kCellCheckTolerance || u(a) > ub(a) + kCellCheckTolerance) return false;
+  const Eigen::Vector3d x1 = x0 + T * u;
+  int seen = 0;
+  for (int i = 0; i < n_rows && seen < n_firm_cells; ++i) {
+    const StepRow& r = rows[i];
+    if (r.kind != RowKind::kCell) continue;
+    ++seen;
+    if (r.a.dot(x1) - r.b > kCellCheckTolerance) return false;
+  }
+  return true;
+}
+
 // min |u - u_des|^2 + sum over two slacks of (kSlackQuadratic s^2 + kSlackLinear s) over the
 // velocity box and s >= 0, subject to every safety cell a'(x0 + T u) - s <= b: the cells of
 // current positions and obstacles (the first n_firm_cells) share the slack s1, with penalties

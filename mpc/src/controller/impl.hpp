@@ -354,6 +354,8 @@ struct Controller::Impl {
   //! The robust fallback: the first input nearest u_des within the safety cells and the velocity
   //! box (a slack only if they do not intersect), then at rest. Writes U and X.
   void safe_fallback(const Eigen::Vector3d& x0, const Eigen::Vector3d& u_des);
+  //! Robust: the QP's first input is in the box and every firm cell (else the step falls back).
+  bool first_input_keeps_cells(const Eigen::Vector3d& x0) const;
   //! Robust: only the nearest max_sensed others are avoided along the horizon.
   void cap_avoided(const Eigen::Vector3d& x0);
   void publish(const StepInput& in, StepStatus status, int iterations);

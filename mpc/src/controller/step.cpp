@@ -52,6 +52,7 @@ const StepOutput& Controller::step(const StepInput& in) {
       else solved = m.solve_fast(iterations, status);
     }
   }
+  if (solved && m.model.robust_safety && finite_input && !m.first_input_keeps_cells(x0)) solved = false;
   if (!solved || !m.U.allFinite()) {
     status = StepStatus::kFallback;
     if (m.model.robust_safety && finite_input)
