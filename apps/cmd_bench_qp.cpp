@@ -59,7 +59,8 @@ int cmd_bench_qp(const Args& args) {
   const size_t count = qps.size();
   std::vector<std::vector<double>> cold(count), warm(count);
   std::vector<qp::Status> status(count, qp::Status::kInvalidInput);
-  std::vector<double> objective(count, 0.0), kkt(count, 0.0);
+  std::vector<double> objective(count, 0.0);
+  std::vector<qp::KktResidual> kkt(count);
   std::vector<Eigen::VectorXd> xs(count);
 
   // Cold: one solver, no warm start; the result of the first repetition is the one reported.
@@ -76,7 +77,7 @@ int cmd_bench_qp(const Args& args) {
         status[i] = st;
         objective[i] = solver.objective();
         xs[i] = solver.x();
-        kkt[i] = (st == qp::Status::kOptimal) ? qp::kkt_residual(q.H, q.f, q.lb, q.ub, q.A, q.b, solver).max() : 0.0;
+        if (st == qp::Status::kOptimal) kkt[i] = qp::kkt_residual(q.H, q.f, q.lb, q.ub, q.A, q.b, solver);
       }
     }
   }
@@ -103,13 +104,14 @@ int cmd_bench_qp(const Args& args) {
 
   std::vector<double> all_cold, all_warm;
   std::map<std::string, int> by_status;
-  double worst_kkt = 0.0, worst_gap = 0.0;
+  double worst_gap = 0.0;
+  size_t worst_kkt = 0;  // the QP with the largest KKT residual
   int with_reference = 0;
   for (size_t i = 0; i < count; ++i) {
     all_cold.insert(all_cold.end(), cold[i].begin(), cold[i].end());
     all_warm.insert(all_warm.end(), warm[i].begin(), warm[i].end());
     ++by_status[qp::to_string(status[i])];
-    worst_kkt = std::max(worst_kkt, kkt[i]);
+    if (kkt[i].max() > kkt[worst_kkt].max()) worst_kkt = i;
     const qp::QpRecord& q = qps[i];
     if (q.x && status[i] == qp::Status::kOptimal && q.x->size() == q.n()) {
       const double ref = 0.5 * q.x->dot(q.H * *q.x) + q.f.dot(*q.x);
@@ -123,7 +125,13 @@ int cmd_bench_qp(const Args& args) {
   std::printf("\n");
   std::printf("cold solve [us]: median %.2f  p99 %.2f\n", percentile(all_cold, 0.5), percentile(all_cold, 0.99));
   std::printf("warm solve [us]: median %.2f  p99 %.2f\n", percentile(all_warm, 0.5), percentile(all_warm, 0.99));
-  std::printf("largest KKT residual (optimal QPs): %.3g\n", worst_kkt);
+  if (count > 0) {
+    const qp::KktResidual& k = kkt[worst_kkt];
+    const std::string label = qps[worst_kkt].name ? *qps[worst_kkt].name : "line " + std::to_string(worst_kkt + 1);
+    std::printf("largest KKT residual (optimal QPs): %.3g (%s: stationarity %.3g, primal %.3g, dual %.3g, "
+                "complementarity %.3g)\n",
+                k.max(), label.c_str(), k.stationarity, k.primal, k.dual, k.complementarity);
+  }
   if (with_reference > 0)
     std::printf("largest relative objective gap to the file's x (%d QPs): %.3g\n", with_reference, worst_gap);
   if (warm_mismatch > 0) std::printf("warning: %d QPs differ between warm and cold solves\n", warm_mismatch);
@@ -138,7 +146,9 @@ int cmd_bench_qp(const Args& args) {
       e["objective"] = finite_or_zero(objective[i]);
       std::vector<double> x(xs[i].data(), xs[i].data() + xs[i].size());
       e["x"] = x;
-      e["kkt"] = kkt[i];
+      e["kkt"] = kkt[i].max();
+      e["kkt_parts"] = {{"stationarity", kkt[i].stationarity}, {"primal", kkt[i].primal}, {"dual", kkt[i].dual},
+                        {"complementarity", kkt[i].complementarity}};
       e["cold_us"] = percentile(cold[i], 0.5);
       e["warm_us"] = percentile(warm[i], 0.5);
       json_file << e.dump() << (i + 1 < count ? ",\n" : "\n");

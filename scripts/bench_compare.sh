@@ -38,6 +38,10 @@ if [ ! -d "$old/.git" ]; then
   git clone -q --no-checkout "$root" "$old"
   git -C "$old" checkout -q --detach "$commit"
 fi
+# The viewer's configure step wants its npm packages (not built here): the working tree's serve.
+if [ -d "$root/viewer/node_modules" ] && [ -d "$old/viewer" ] && [ ! -e "$old/viewer/node_modules" ]; then
+  ln -s "$root/viewer/node_modules" "$old/viewer/node_modules"
+fi
 # The release preset's flags (CMakePresets.json), without tests and benchmark programs.
 for dir in "$old" "$root"; do
   bin=$dir/build/compare; [ "$dir" = "$root" ] && bin=$new

@@ -1,7 +1,6 @@
 #include <fmpc/qp/kkt.hpp>
 
 #include <cmath>
-#include <limits>
 
 namespace fmpc::qp {
 
@@ -12,7 +11,6 @@ KktResidual kkt_residual(const Eigen::Ref<const Eigen::MatrixXd>& H, const Eigen
                          const Eigen::Ref<const Eigen::VectorXd>& lambda) {
   KktResidual k;
   const Eigen::Index n = x.size(), m = b.size();
-  const double inf = std::numeric_limits<double>::infinity();
   const double xs = 1.0 + x.lpNorm<Eigen::Infinity>();
   const Eigen::VectorXd hx = H * x;
   const Eigen::VectorXd atl = m > 0 ? Eigen::VectorXd(A.transpose() * lambda) : Eigen::VectorXd::Zero(n);
@@ -31,13 +29,16 @@ KktResidual kkt_residual(const Eigen::Ref<const Eigen::MatrixXd>& H, const Eigen
     const double lo = lb(i), hi = ub(i);
     const double bs = xs + std::max(std::isfinite(lo) ? std::abs(lo) : 0.0, std::isfinite(hi) ? std::abs(hi) : 0.0);
     k.primal = std::max(k.primal, std::max({0.0, lo - x(i), x(i) - hi}) / bs);
-    if (mu(i) > 0.0) {
-      const double c = std::isfinite(hi) ? mu(i) * (hi - x(i)) : inf;
-      k.complementarity = std::max(k.complementarity, std::abs(c) / (lscale * bs));
-    } else if (mu(i) < 0.0) {
-      const double c = std::isfinite(lo) ? -mu(i) * (x(i) - lo) : inf;
-      k.complementarity = std::max(k.complementarity, std::abs(c) / (lscale * bs));
+    // mu > 0 pushes x_i down (its upper bound), mu < 0 up (its lower bound). A multiplier on a
+    // bound that does not exist is dual infeasible (relative as lambda's sign), not an infinite
+    // product with its slack.
+    const double bound = mu(i) > 0.0 ? hi : mu(i) < 0.0 ? lo : 0.0;
+    if (mu(i) == 0.0) continue;
+    if (!std::isfinite(bound)) {
+      k.dual = std::max(k.dual, std::abs(mu(i)) / lscale);
+      continue;
     }
+    k.complementarity = std::max(k.complementarity, std::abs(mu(i) * (bound - x(i))) / (lscale * bs));
   }
   return k;
 }

@@ -7,8 +7,7 @@
 // and the multipliers u of the active ones satisfy H x + f = N u, u >= 0.
 #include <fmpc/qp/cholesky.hpp>
 #include <fmpc/qp/solver.hpp>
-
-#include <Eigen/Cholesky>
+#include <fmpc/qp/working_set.hpp>
 
 #include <algorithm>
 #include <cstring>
@@ -62,11 +61,6 @@ constexpr double kDependent = 1e-12;
 constexpr double kPivot = 1e-13;
 //! |H - H'| <= kSymmetry max|H| entrywise, else invalid input.
 constexpr double kSymmetry = 1e-8;
-//! Guessed working sets: primal-dual active-set rounds before the dual method takes over.
-constexpr int kGuessRounds = 4;
-//! A Schur-complement pivot below this fraction of its diagonal entry: the guessed rows are
-//! (nearly) dependent, the guess is abandoned.
-constexpr double kGuessPivot = 1e-12;
 
 //! Givens rotation (c, s) with c a + s b = h, -s a + c b = 0.
 inline void givens(double a, double b, double& c, double& s) {
@@ -134,11 +128,8 @@ struct Solver::Impl {
 
   // A working set given by set_warm_start(), checked as a whole before the dual method starts.
   bool guess_given = false;
-  std::vector<signed char> side;   // (max_n) 0 free, -1 at its lower bound, +1 at its upper bound
-  std::vector<int> freev, grows;   // (max_n) free variables, guessed rows
-  std::vector<char> in_guess;      // (max_m) rows in grows
-  MatrixXd Kf, W, Sm, LFt;         // (max_n x max_n) H_FF and its factor, L_FF^-1 A_RF', Schur complement, rows F of L
-  VectorXd gv, lam;                // (max_n)
+  WorkingSet guess;
+  std::vector<ActiveConstraint> guess_in;  // (capacity max_n) the entries of `warm` in range
   VectorXd l_inv;                  // (max_n) 1 / L(j, j) of the prepared factor (qp::dense solves)
 
   Impl(int nmax, int mmax, Settings st)
@@ -149,13 +140,11 @@ struct Solver::Impl {
         u(VectorXd::Zero(nmax + 1)), x(VectorXd::Zero(nmax)), x0(VectorXd::Zero(nmax)),
         d(VectorXd::Zero(nmax)), z(VectorXd::Zero(nmax)), r(VectorXd::Zero(nmax)),
         tmp(VectorXd::Zero(nmax)), s(VectorXd::Zero(mmax)), rownorm(VectorXd::Zero(mmax)),
-        bmu(VectorXd::Zero(nmax)), x_out(VectorXd::Zero(0)), bound_out(VectorXd::Zero(0)),
-        side(static_cast<size_t>(nmax), 0), freev(static_cast<size_t>(nmax), 0), grows(static_cast<size_t>(nmax), 0),
-        in_guess(static_cast<size_t>(mmax), 0), Kf(MatrixXd::Zero(nmax, nmax)), W(MatrixXd::Zero(nmax, nmax)),
-        Sm(MatrixXd::Zero(nmax, nmax)), LFt(MatrixXd::Zero(nmax, nmax)), gv(VectorXd::Zero(nmax)),
-        lam(VectorXd::Zero(nmax)), l_inv(VectorXd::Zero(nmax)) {
+        bmu(VectorXd::Zero(nmax)), x_out(VectorXd::Zero(0)), bound_out(VectorXd::Zero(0)), guess(nmax),
+        l_inv(VectorXd::Zero(nmax)) {
     active_out.reserve(static_cast<size_t>(nmax));
     warm.reserve(static_cast<size_t>(nmax));
+    guess_in.reserve(static_cast<size_t>(nmax));
   }
 
   // ---- dense kernels on the workspace (qp::dense, column-major, leading dimension max_n) ----
@@ -172,202 +161,52 @@ struct Solver::Impl {
   }
 
   // ---- guessed working sets ----
-  //! The optimum of the equality-constrained problem on the working set (side, grows[0..nr)):
-  //! fixed variables at their bounds, guessed rows as equalities, by the reduced KKT system with
-  //! the fixed variables eliminated: H_FF x_F + A_RF' lam = -(f_F + H_FB x_B), A_RF x_F =
-  //! b_R - A_RB x_B, solved through the Schur complement S = A_RF H_FF^-1 A_RF' (both by an
-  //! in-place Cholesky; H_FF = L_F L_F' from the prepared factor). x gets the point, lam the row
-  //! multipliers. False if the rows are (nearly) dependent.
-  bool guess_kkt(int nr) {
-    int nf = 0;
-    for (int i = 0; i < n; ++i) {
-      if (side[static_cast<size_t>(i)] == 0) {
-        freev[static_cast<size_t>(nf++)] = i;
-        x(i) = 0.0;
-      } else {
-        x(i) = side[static_cast<size_t>(i)] < 0 ? (*lb_)(i) : (*ub_)(i);
-      }
+  //! The rows of the current problem as qp::WorkingSet sees them: a row of A on demand, the check
+  //! of every row at a point as choose() scales it (by the row's norm).
+  struct DenseRows final : RowSource {
+    explicit DenseRows(Impl& impl) : s(impl) {}
+    double normal(int row, double* a) override {
+      for (int i = 0; i < s.n; ++i) a[i] = (*s.A_)(row, i);
+      return (*s.b_)(row);
     }
-    if (nr > nf) return false;
-    // H x_B = L (L' x_B).
-    tmp.head(n).noalias() = L.topLeftCorner(n, n).triangularView<Eigen::Lower>().transpose() * x.head(n);
-    z.head(n).noalias() = L.topLeftCorner(n, n).triangularView<Eigen::Lower>() * tmp.head(n);
-    // Free variables 0..nf-1 (none fixed, or only trailing ones such as the slacks of a relaxed
-    // QP): H_FF is the leading block of H, whose Cholesky factor is the leading block of L.
-    const bool prefix = nf > 0 && freev[static_cast<size_t>(nf - 1)] == nf - 1;
-    for (int a = 0; a < nf; ++a) gv(a) = (*f_)(freev[static_cast<size_t>(a)]) + z(freev[static_cast<size_t>(a)]);
-    if (nf > 0 && !prefix) {
-      // Rows F of L as columns (contiguous dots), H_FF = L_F L_F' (lower triangle).
-      for (int a = 0; a < nf; ++a) {
-        const int fa = freev[static_cast<size_t>(a)];
-        LFt.col(a).head(fa + 1) = L.row(fa).head(fa + 1).transpose();
-      }
-      for (int a = 0; a < nf; ++a) {
-        const int fa = freev[static_cast<size_t>(a)];
-        for (int b = 0; b <= a; ++b) {
-          const int len = std::min(fa, freev[static_cast<size_t>(b)]) + 1;
-          Kf(a, b) = LFt.col(a).head(len).dot(LFt.col(b).head(len));
-        }
-      }
-      Eigen::Ref<MatrixXd> Kb = Kf.topLeftCorner(nf, nf);
-      Eigen::LLT<Eigen::Ref<MatrixXd>> llt_f(Kb);
-      if (llt_f.info() != Eigen::Success) return false;
-    }
-    const MatrixXd& Kfac = prefix ? L : Kf;
-    const auto Lf = Kfac.topLeftCorner(nf, nf).triangularView<Eigen::Lower>();
-    // u1 = L_FF^-1 g_F (kept in gv).
-    Lf.solveInPlace(gv.head(nf));
-    if (nr > 0) {
-      for (int k = 0; k < nr; ++k) {
-        const int j = grows[static_cast<size_t>(k)];
-        for (int a = 0; a < nf; ++a) W(a, k) = (*A_)(j, freev[static_cast<size_t>(a)]);
-        // c_r = b_j - a_j' x_B (x is zero on F).
-        lam(k) = (*b_)(j) - A_->row(j).dot(x.head(n));
-      }
-      auto Wb = W.topLeftCorner(nf, nr);
-      Lf.solveInPlace(Wb);  // W = L_FF^-1 A_RF'
-      for (int k = 0; k < nr; ++k)
-        for (int c = 0; c <= k; ++c) Sm(k, c) = W.col(k).head(nf).dot(W.col(c).head(nf));
-      for (int k = 0; k < nr; ++k) {
-        if (!(Sm(k, k) > 0.0)) return false;
-        tmp(k) = Sm(k, k);
-      }
-      Eigen::Ref<MatrixXd> Sb = Sm.topLeftCorner(nr, nr);
-      Eigen::LLT<Eigen::Ref<MatrixXd>> llt_s(Sb);
-      if (llt_s.info() != Eigen::Success) return false;
-      for (int k = 0; k < nr; ++k)
-        if (!(Sm(k, k) * Sm(k, k) > kGuessPivot * tmp(k))) return false;
-      // S lam = -(c + W' u1).
-      for (int k = 0; k < nr; ++k) lam(k) = -(lam(k) + W.col(k).head(nf).dot(gv.head(nf)));
-      const auto Ls = Sm.topLeftCorner(nr, nr).triangularView<Eigen::Lower>();
-      Ls.solveInPlace(lam.head(nr));
-      Ls.transpose().solveInPlace(lam.head(nr));
-      // x_F = -L_FF^-T (u1 + W lam).
-      gv.head(nf).noalias() += W.topLeftCorner(nf, nr) * lam.head(nr);
-    }
-    Lf.transpose().solveInPlace(gv.head(nf));
-    for (int a = 0; a < nf; ++a) x(freev[static_cast<size_t>(a)]) = -gv(a);
-    return x.head(n).allFinite() && lam.head(nr).allFinite();
-  }
-
-  //! Primal-dual active-set rounds from the working set given by set_warm_start(): the
-  //! equality-constrained optimum on the set (guess_kkt), then every KKT condition is checked
-  //! with the tolerances of the dual method: rows and bounds violated join the set, multipliers
-  //! below zero leave it, at most kGuessRounds times. True when all conditions hold: x is then
-  //! the optimum (unique, H being positive definite) and act/u/q its active set; false leaves
-  //! the state as after the unconstrained start (x = x0, q = 0).
-  bool try_guess() {
-    const double tol = settings.tolerance;
-    int nr = 0;
-    std::fill(side.begin(), side.begin() + n, static_cast<signed char>(0));
-    for (const ActiveConstraint& c : warm) {
-      const int id = encode(c);
-      if (id < 0) continue;
-      if (id < m) {
-        if (!in_guess[static_cast<size_t>(id)] && nr < n) {
-          in_guess[static_cast<size_t>(id)] = 1;
-          grows[static_cast<size_t>(nr++)] = id;
-        }
-      } else if (id < m + n) {
-        side[static_cast<size_t>(id - m)] = -1;
-      } else {
-        side[static_cast<size_t>(id - m - n)] = 1;
-      }
-    }
-    bool ok = false;
-    int changes = 0;
-    for (int round = 0; round < kGuessRounds && !ok; ++round) {
-      if (!guess_kkt(nr)) break;
-      // Multipliers: rows lam, bounds from stationarity g = Hx + f + A_R' lam (lower: u = g_i,
-      // upper: u = -g_i), all >= 0.
-      tmp.head(n).noalias() = L.topLeftCorner(n, n).triangularView<Eigen::Lower>().transpose() * x.head(n);
-      z.head(n).noalias() = L.topLeftCorner(n, n).triangularView<Eigen::Lower>() * tmp.head(n);
-      z.head(n) += *f_;
-      for (int k = 0; k < nr; ++k) z.head(n) += lam(k) * A_->row(grows[static_cast<size_t>(k)]).transpose();
-      double umax = 0.0;
-      for (int k = 0; k < nr; ++k) umax = std::max(umax, std::abs(lam(k)));
-      for (int i = 0; i < n; ++i)
-        if (side[static_cast<size_t>(i)] != 0) umax = std::max(umax, std::abs(z(i)));
-      const double dtol = tol * (1.0 + umax);
-      bool changed = false;
-      int keep = 0;
-      for (int k = 0; k < nr; ++k) {
-        const int j = grows[static_cast<size_t>(k)];
-        if (lam(k) < -dtol) {
-          in_guess[static_cast<size_t>(j)] = 0;
-          changed = true;
-          ++changes;
-          continue;
-        }
-        grows[static_cast<size_t>(keep)] = j;
-        lam(keep++) = lam(k);
-      }
-      nr = keep;
-      for (int i = 0; i < n; ++i) {
-        const signed char sd = side[static_cast<size_t>(i)];
-        if ((sd < 0 && z(i) < -dtol) || (sd > 0 && -z(i) < -dtol)) {
-          side[static_cast<size_t>(i)] = 0;
-          changed = true;
-          ++changes;
-        }
-      }
-      // Primal: free variables within their bounds, rows outside the set satisfied.
-      const double xinf = x.head(n).lpNorm<Eigen::Infinity>();
-      for (int i = 0; i < n; ++i) {
-        if (side[static_cast<size_t>(i)] != 0) continue;
-        const double l = (*lb_)(i), h = (*ub_)(i);
-        if (l - x(i) > tol * (1.0 + std::max(std::abs(l), xinf))) {
-          side[static_cast<size_t>(i)] = -1;
-          changed = true;
-          ++changes;
-        } else if (x(i) - h > tol * (1.0 + std::max(std::abs(h), xinf))) {
-          side[static_cast<size_t>(i)] = 1;
-          changed = true;
-          ++changes;
-        }
-      }
-      if (m > 0) s.head(m).noalias() = (*A_) * x.head(n);
-      for (int j = 0; j < m; ++j) {
-        if (in_guess[static_cast<size_t>(j)]) continue;
-        const double v = s(j) - (*b_)(j);
+    void violated(const double* xv, double tol, RowVisitor& visit) override {
+      if (s.m == 0) return;
+      s.a_times(xv, s.s.data());
+      const double xinf = Eigen::Map<const VectorXd>(xv, s.n).lpNorm<Eigen::Infinity>();
+      for (int j = 0; j < s.m; ++j) {
+        const double v = s.s(j) - (*s.b_)(j);
         if (v <= 0.0) continue;
-        const double nrm = row_norm(j);
-        const bool viol = nrm == 0.0 ? v > tol * (1.0 + std::abs((*b_)(j)))
-                                     : v / nrm > tol * (1.0 + std::max(std::abs((*b_)(j)) / nrm, xinf));
-        if (!viol) continue;
-        changed = true;
-        ++changes;
-        if (nrm == 0.0 || nr >= n) continue;  // cannot join: the next round fails or the set is full
-        in_guess[static_cast<size_t>(j)] = 1;
-        grows[static_cast<size_t>(nr++)] = j;
+        const double nrm = s.row_norm(j);
+        const double bj = std::abs((*s.b_)(j));
+        if (nrm == 0.0 ? v > tol * (1.0 + bj) : v / nrm > tol * (1.0 + std::max(bj / nrm, xinf))) visit(j);
       }
-      ok = !changed;
     }
-    if (ok) {
-      // Accept: the active set with its multipliers, in the solver's internal form.
-      q = 0;
-      for (int i = 0; i < n; ++i) {
-        const signed char sd = side[static_cast<size_t>(i)];
-        if (sd == 0) continue;
-        const int id = sd < 0 ? m + i : m + n + i;
-        act[static_cast<size_t>(q)] = id;
-        u(q) = std::max(0.0, sd < 0 ? z(i) : -z(i));
-        is_active[static_cast<size_t>(id)] = 1;
-        ++q;
-      }
-      for (int k = 0; k < nr; ++k) {
-        const int j = grows[static_cast<size_t>(k)];
-        act[static_cast<size_t>(q)] = j;
-        u(q) = std::max(0.0, lam(k));
-        is_active[static_cast<size_t>(j)] = 1;
-        ++q;
-      }
-      iterations = changes;
-    } else {
-      x.head(n) = x0.head(n);
+    Impl& s;
+  };
+
+  //! The working set given by set_warm_start(), checked as a whole by qp::WorkingSet (fixed bounds
+  //! eliminated, the guessed rows as equalities, primal-dual rounds with the guess_* tolerances of
+  //! qp::Settings). True: x is the optimum and act/u/q its active set; false leaves the state of
+  //! the unconstrained start (x = x0, q = 0).
+  bool try_guess() {
+    DenseRows rows(*this);
+    guess_in.clear();  // the entries that exist in this problem (a row index below m)
+    for (const ActiveConstraint& c : warm)
+      if (encode(c) >= 0) guess_in.push_back(c);
+    if (!guess.solve(L.data(), ld(), l_inv.data(), n, x0.data(), lb_->data(), ub_->data(), rows, guess_in, settings))
+      return false;
+    q = 0;
+    const double* y = guess.multipliers();
+    for (const ActiveConstraint& c : guess.members()) {
+      const int id = encode(c);
+      act[static_cast<size_t>(q)] = id;
+      u(q) = std::max(0.0, y[q]);
+      is_active[static_cast<size_t>(id)] = 1;
+      ++q;
     }
-    for (int k = 0; k < nr; ++k) in_guess[static_cast<size_t>(grows[static_cast<size_t>(k)])] = 0;
-    return ok;
+    x.head(n) = Eigen::Map<const VectorXd>(guess.x(), n);
+    iterations = guess.changes();
+    return true;
   }
 
   // ---- constraint access (internal >= form) ----
@@ -760,9 +599,9 @@ struct Solver::Impl {
       }
       s_current = true;
     }
-    const bool guess = guess_given;
+    const bool guessed = guess_given;
     guess_given = false;
-    if (warm_flag && guess && !warm.empty()) {
+    if (warm_flag && guessed && !warm.empty()) {
       if (try_guess()) return finish(Status::kOptimal);
       s_current = false;
     }

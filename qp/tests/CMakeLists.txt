@@ -1,4 +1,4 @@
-fmpc_add_gtest(fmpc_qp_tests SOURCES test_solver.cpp test_cholesky.cpp LIBS fmpc::qp LABELS qp)
+fmpc_add_gtest(fmpc_qp_tests SOURCES test_solver.cpp test_cholesky.cpp test_kkt.cpp LIBS fmpc::qp LABELS qp)
 fmpc_add_gtest(fmpc_qp_noalloc_tests SOURCES test_no_alloc.cpp LIBS fmpc::qp fmpc::heap_count LABELS qp)
 fmpc_add_gtest(fmpc_qp_io_tests SOURCES test_qp_io.cpp LIBS fmpc::qp_io LABELS qp)
 # The `fmpc bench qp` command, run as a program (the fmpc target is defined later, in apps/).

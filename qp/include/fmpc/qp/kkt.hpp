@@ -10,11 +10,19 @@
 namespace fmpc::qp {
 
 //! Relative KKT residuals of (x, mu, lambda) for min 1/2 x'Hx + f'x s.t. lb <= x <= ub, A x <= b.
+//! With xs = 1 + |x|_inf, row scale rs_j = |a_j|_2 xs + |b_j|, bound scale bs_i = xs + the
+//! largest finite |lb_i|, |ub_i| (0 if none) and multiplier scale ls = 1 + max(|lambda|_inf, |mu|_inf):
 struct KktResidual {
-  double stationarity = 0;     //!< |Hx + f + mu + A'lambda|_inf / (1 + max of the terms' norms)
-  double primal = 0;           //!< max violation of a row or bound / (|a_j| (1 + |x|_inf) + |b_j|)
-  double dual = 0;             //!< max negative part of lambda, and mu of the wrong sign, / (1 + |multipliers|_inf)
-  double complementarity = 0;  //!< max |multiplier * slack|, relative as above
+  //! |Hx + f + mu + A'lambda|_inf / (1 + max(|Hx|_inf, |f|_inf, |A'lambda|_inf, |mu|_inf))
+  double stationarity = 0;
+  //! max over rows of max(0, a_j'x - b_j) / rs_j and over bounds of max(0, lb_i - x_i, x_i - ub_i) / bs_i
+  double primal = 0;
+  //! max of max(0, -lambda_j) / ls and |mu_i| / ls where mu_i pushes against a bound that is
+  //! infinite (mu_i > 0 with ub_i = +inf, mu_i < 0 with lb_i = -inf)
+  double dual = 0;
+  //! max of |lambda_j (b_j - a_j'x)| / (ls rs_j) and |mu_i (bound - x_i)| / (ls bs_i), the
+  //! bound being ub_i for mu_i > 0 and lb_i for mu_i < 0 (finite ones; the others count as dual)
+  double complementarity = 0;
   double max() const { return std::max({stationarity, primal, dual, complementarity}); }
 };
 
