@@ -212,7 +212,51 @@ inline void multiply_transposed_block(const double* a, int lda, int rows, const 
   }
   for (int c = 0; c < W; ++c) y[c0 + c] = acc[c];
 }
+// Rows [i0, i0 + W) of y = L x, L lower triangular: the columns before i0 whole, then the
+// triangle (row i0 + r takes columns up to i0 + r), each sum in column order.
+template <int W>
+inline void lower_multiply_block(const double* l, int ldl, const double* x, double* y, int i0) {
+  double acc[W] = {};
+  for (int k = 0; k < i0; ++k) {
+    const double* lk = l + static_cast<std::ptrdiff_t>(ldl) * k + i0;
+    const double xk = x[k];
+    for (int r = 0; r < W; ++r) acc[r] += lk[r] * xk;
+  }
+  for (int k = i0; k < i0 + W; ++k) {
+    const double* lk = l + static_cast<std::ptrdiff_t>(ldl) * k;
+    const double xk = x[k];
+    for (int r = k - i0; r < W; ++r) acc[r] += lk[i0 + r] * xk;
+  }
+  for (int r = 0; r < W; ++r) y[i0 + r] = acc[r];
+}
+// Columns [c0, c0 + W) of y = L' x: column c0 + c sums rows c0 + c .. n-1 in order (the
+// triangle first, then the rows below the block, all W at once).
+template <int W>
+inline void lower_multiply_transposed_block(const double* l, int ldl, int n, const double* x, double* y, int c0) {
+  double acc[W] = {};
+  for (int i = c0; i < c0 + W; ++i) {
+    const double xi = x[i];
+    for (int c = 0; c <= i - c0; ++c) acc[c] += l[static_cast<std::ptrdiff_t>(ldl) * (c0 + c) + i] * xi;
+  }
+  for (int i = c0 + W; i < n; ++i) {
+    const double xi = x[i];
+    for (int c = 0; c < W; ++c) acc[c] += l[static_cast<std::ptrdiff_t>(ldl) * (c0 + c) + i] * xi;
+  }
+  for (int c = 0; c < W; ++c) y[c0 + c] = acc[c];
+}
 }  // namespace
+
+FMPC_DENSE_KERNEL void lower_multiply(const double* l, int ldl, int n, const double* x, double* y) {
+  for_blocks(0, n, [&](auto w, int i) [[gnu::always_inline]] {
+    lower_multiply_block<decltype(w)::value>(l, ldl, x, y, i);
+  });
+}
+
+FMPC_DENSE_KERNEL void lower_multiply_transposed(const double* l, int ldl, int n, const double* x, double* y) {
+  for_blocks(0, n, [&](auto w, int c) [[gnu::always_inline]] {
+    lower_multiply_transposed_block<decltype(w)::value>(l, ldl, n, x, y, c);
+  });
+}
 
 FMPC_DENSE_KERNEL void multiply(const double* a, int lda, int rows, int cols, const double* x, double* y) {
   for_blocks(0, rows, [&](auto w, int i) [[gnu::always_inline]] {

@@ -1,6 +1,6 @@
 // The optimum from a guessed working set through the Schur complement of a given factor
-// (working_set.hpp): fixed bounds eliminated, rows over the free variables. Rounds as in a
-// primal-dual active-set method; every KKT condition checked.
+// (working_set.hpp): many fixed bounds eliminated (rows over the free variables), a few kept as
+// members of S. Rounds as in a primal-dual active-set method; every KKT condition checked.
 #include <fmpc/qp/cholesky.hpp>
 #include <fmpc/qp/working_set.hpp>
 
@@ -11,7 +11,7 @@ namespace fmpc::qp {
 
 WorkingSet::WorkingSet(int max_n) {
   const auto cap = static_cast<size_t>(max_n);
-  rows_.reserve(cap);
+  schur_.reserve(cap);
   dropped_.reserve(cap);
   members_.reserve(cap);
   side_.assign(cap, 0);
@@ -19,31 +19,38 @@ WorkingSet::WorkingSet(int max_n) {
   v_.setZero(max_n, max_n);
   s_ = Eigen::MatrixXd::Zero(max_n, max_n);
   lff_ = Eigen::MatrixXd::Zero(max_n, max_n);
-  r_ = y_ = t_ = x_ = a_ = s_inv_ = lff_inv_ = xr_ = ub_y_ = y_out_ = Eigen::VectorXd::Zero(max_n);
+  r_ = y_ = t_ = x_ = a_ = s_inv_ = lff_inv_ = xr_ = ub_y_ = y_out_ = hd_ = Eigen::VectorXd::Zero(max_n);
 }
 
-//! What the checks report: a violated row joins the rows, a violated bound fixes its variable. A
-//! row that is a member already (its equality missed beyond the tolerance: rounding of a nearly
-//! singular set) or that was just dropped as dependent (inconsistent with the others: it would be
-//! added and dropped again every round) ends the rounds.
+//! What the checks report: a violated row joins the Schur members, a violated bound too or, when
+//! bounds are eliminated, fixes its variable. A constraint that is a member already (its equality
+//! missed beyond the tolerance: rounding of a nearly singular set) or that was just dropped as
+//! dependent (inconsistent with the others: it would be added and dropped again every round) ends
+//! the rounds.
 class WorkingSet::Visitor final : public RowVisitor {
  public:
   Visitor(WorkingSet& ws, int n) : ws_(ws), n_(n) {}
-  void operator()(int row) override {
-    const ActiveConstraint c{ActiveConstraint::Kind::kRow, row};
+  void operator()(int row) override { join({ActiveConstraint::Kind::kRow, row}); }
+  void join(const ActiveConstraint& c) {
     changed = true;
     ++ws_.changes_;
-    if (std::find(ws_.rows_.begin(), ws_.rows_.end(), c) != ws_.rows_.end() ||
+    if (std::find(ws_.schur_.begin(), ws_.schur_.end(), c) != ws_.schur_.end() ||
         std::find(ws_.dropped_.begin(), ws_.dropped_.end(), c) != ws_.dropped_.end()) {
       stuck = true;
       return;
     }
-    if (static_cast<int>(ws_.rows_.size()) < n_) ws_.rows_.push_back(c);
+    if (static_cast<int>(ws_.schur_.size()) < n_) ws_.schur_.push_back(c);
   }
-  void fix(int i, signed char side) {
+  void bound(int i, ActiveConstraint::Kind kind) {
+    if (!ws_.eliminating_) return join({kind, i});
     changed = bounds_changed = true;
     ++ws_.changes_;
-    ws_.side_[static_cast<size_t>(i)] = side;
+    ws_.side_[static_cast<size_t>(i)] = kind == ActiveConstraint::Kind::kLower ? -1 : 1;
+  }
+  void free(int i) {
+    changed = bounds_changed = true;
+    ++ws_.changes_;
+    ws_.side_[static_cast<size_t>(i)] = 0;
   }
   bool changed = false;
   bool bounds_changed = false;
@@ -53,6 +60,41 @@ class WorkingSet::Visitor final : public RowVisitor {
   WorkingSet& ws_;
   int n_;
 };
+
+// Where the bound members go for this free set: eliminated (fixed, rows over H_FF) or members
+// of S like rows, whichever costs fewer multiply-adds by the leading terms: a bound in S adds a
+// column of V (about n^2 / 4) and a row of S; elimination forms and factors H_FF (nf^2 n / 2 +
+// nf^3 / 6) and two products with L (n^2), and the rows' columns then cost nf^2 / 2, not n^2 / 2.
+// Moves the bound members between side_ and schur_ accordingly.
+void WorkingSet::place_bounds(const Problem& p) {
+  const int n = p.n;
+  int nb = 0, nr = 0;
+  for (int i = 0; i < n; ++i) nb += side_[static_cast<size_t>(i)] != 0;
+  for (const ActiveConstraint& c : schur_) (c.kind == ActiveConstraint::Kind::kRow ? nr : nb) += 1;
+  const double dn = n, db = nb, df = n - nb, r = nr, m = r + db;
+  const double schur = db * dn * dn / 4 + (m * m - r * r) * dn / 2 + (m * m * m - r * r * r) / 6;
+  const double elim = df * df * dn / 2 + df * df * df / 6 + dn * dn - r * (dn * dn - df * df) / 2 - r * r * (dn - df) / 2;
+  eliminating_ = nb > 0 && elim < schur;
+  if (eliminating_) {
+    size_t keep = 0;
+    for (const ActiveConstraint& c : schur_) {
+      if (c.kind == ActiveConstraint::Kind::kRow) {
+        schur_[keep++] = c;
+      } else if (side_[static_cast<size_t>(c.index)] == 0) {
+        side_[static_cast<size_t>(c.index)] = c.kind == ActiveConstraint::Kind::kLower ? -1 : 1;
+      }
+    }
+    schur_.resize(keep);
+  } else {
+    for (int i = 0; i < n; ++i) {
+      const signed char sd = side_[static_cast<size_t>(i)];
+      if (sd == 0) continue;
+      if (static_cast<int>(schur_.size()) < n)
+        schur_.push_back({sd < 0 ? ActiveConstraint::Kind::kLower : ActiveConstraint::Kind::kUpper, i});
+      side_[static_cast<size_t>(i)] = 0;
+    }
+  }
+}
 
 // The free set from side_: order_, the factor of H_FF and the reduced unconstrained optimum xr
 // (x_B at the bounds, xr_F = x_unc_F - H_FF^-1 (H (x_B - x_unc_B))_F). False if H_FF's factor fails.
@@ -81,12 +123,8 @@ bool WorkingSet::eliminate(const Problem& p) {
     const int i = order_[static_cast<size_t>(j)];
     d(i) = (side_[static_cast<size_t>(i)] < 0 ? p.lb[i] : p.ub[i]) - p.x_unc[i];
   }
-  auto w = a_.head(n);  // L' d, by columns (contiguous)
-  for (int j = 0; j < n; ++j) {
-    double acc = 0.0;
-    for (int i = j; i < n; ++i) acc += L(i, j) * d(i);
-    w(j) = acc;
-  }
+  auto w = a_.head(n);
+  dense::lower_multiply_transposed(p.l, p.ldl, n, d.data(), w.data());  // L' d
   // The factor of H_FF: L's leading block when F = 0..nf-1; L(F, F) when no fixed variable
   // couples into a free one (L(f, b) = 0 for b < f: then H_FF = L(F, F) L(F, F)'); else factored.
   const bool prefix = nf == 0 || order_[static_cast<size_t>(nf - 1)] == nf - 1;
@@ -108,21 +146,26 @@ bool WorkingSet::eliminate(const Problem& p) {
         lff_inv_(c) = p.inv_diag[fc];
       }
     } else {
-      // G = L(F, :) (nf x n, in s_, free before the Schur complement) and H_FF = G G'. Column k of
-      // G is zero above its first row a with F_a >= k: the columns are taken in groups with the
-      // same first row a0, each updating the trailing block from a0 only.
+      // G = L(F, :) (nf x n, in s_, free before the Schur complement; zero where k > F_a) and
+      // H_FF = G G'. Column k of G is zero above its first row a with F_a >= k: columns are taken
+      // in chunks of at least eight (or to the last free variable), each updating the trailing
+      // block from its first column's first row.
       const int lds = static_cast<int>(s_.rows());
-      for (int a = 0; a < nf; ++a) {
-        const int fa = order_[static_cast<size_t>(a)];
-        for (int k = 0; k <= fa; ++k) s_(a, k) = L(fa, k);
-        for (int k = fa + 1; k < n; ++k) s_(a, k) = 0.0;
+      for (int k = 0, a0 = 0; k < n; ++k) {
+        while (a0 < nf && order_[static_cast<size_t>(a0)] < k) ++a0;
+        const double* lk = p.l + static_cast<std::ptrdiff_t>(p.ldl) * k;
+        double* gk = &s_(0, k);
+        for (int a = 0; a < a0; ++a) gk[a] = 0.0;
+        for (int a = a0; a < nf; ++a) gk[a] = lk[order_[static_cast<size_t>(a)]];
       }
-      g_formed = true;
       for (int c = 0; c < nf; ++c) lff_.col(c).segment(c, nf - c).setZero();
-      for (int a0 = 0, k = 0; a0 < nf; ++a0) {
-        const int last = order_[static_cast<size_t>(a0)];  // columns k..last start at row a0
-        dense::rank_update_lower(&s_(a0, k), lds, nf - a0, last - k + 1, &lff_(a0, a0), ld);
-        k = last + 1;
+      const int kend = order_[static_cast<size_t>(nf - 1)] + 1;  // columns from here on are zero in G
+      for (int k = 0, a0 = 0; k < kend;) {
+        while (order_[static_cast<size_t>(a0)] < k) ++a0;
+        int k1 = order_[static_cast<size_t>(a0)] + 1;  // the columns whose first row is a0
+        for (int a1 = a0 + 1; a1 < nf && k1 - k < 8; ++a1) k1 = order_[static_cast<size_t>(a1)] + 1;
+        dense::rank_update_lower(&s_(a0, k), lds, nf - a0, k1 - k, &lff_(a0, a0), ld);
+        k = k1;
       }
       if (!dense::cholesky(lff_.data(), ld, lff_.data(), ld, nf, lff_inv_.data())) return false;
     }
@@ -134,6 +177,8 @@ bool WorkingSet::eliminate(const Problem& p) {
   auto wf = y_.head(nf);
   if (g_formed) {
     dense::multiply(s_.data(), static_cast<int>(s_.rows()), nf, n, w.data(), wf.data());
+  } else if (prefix) {
+    dense::lower_multiply(p.l, p.ldl, nf, w.data(), wf.data());
   } else {
     for (int a = 0; a < nf; ++a) {
       const int fa = order_[static_cast<size_t>(a)];
@@ -162,7 +207,16 @@ void WorkingSet::add_columns(const Problem& p, int first, int nr) {
   auto a = a_.head(n);
   const Eigen::Map<const Eigen::VectorXd> xr(xr_ptr_, n);
   for (int k = first; k < nr; ++k) {
-    const double b = p.rows->normal(rows_[static_cast<size_t>(k)].index, a.data());
+    const ActiveConstraint& c = schur_[static_cast<size_t>(k)];
+    double b;
+    if (c.kind == ActiveConstraint::Kind::kRow) {
+      b = p.rows->normal(c.index, a.data());
+    } else {  // a lower bound is the row -x_i <= -lb_i, an upper one x_i <= ub_i
+      const bool upper = c.kind == ActiveConstraint::Kind::kUpper;
+      a.setZero();
+      a(c.index) = upper ? 1.0 : -1.0;
+      b = upper ? p.ub[c.index] : -p.lb[c.index];
+    }
     r_(k) = a.dot(xr) - b;
     for (int j = 0; j < n; ++j) v_(j, k) = a(order_[static_cast<size_t>(j)]);
   }
@@ -187,14 +241,14 @@ int WorkingSet::factor_schur(const Problem& p, bool may_drop, int nr) {
     if (k == nr) break;
     if (!may_drop) return -1;
     // Row k leaves: its column of V and residual, its row and column of S and the factor.
-    dropped_.push_back(rows_[static_cast<size_t>(k)]);
+    dropped_.push_back(schur_[static_cast<size_t>(k)]);
     dense::remove_row_column_lower(s_.data(), lds, nr, k);
     for (int j = k; j + 1 < nr; ++j) {
-      rows_[static_cast<size_t>(j)] = rows_[static_cast<size_t>(j + 1)];
+      schur_[static_cast<size_t>(j)] = schur_[static_cast<size_t>(j + 1)];
       r_(j) = r_(j + 1);
       for (int i = 0; i < n; ++i) v_(i, j) = v_(i, j + 1);
     }
-    rows_.pop_back();
+    schur_.pop_back();
     --nr;
     first = k;
     ++changes_;
@@ -234,22 +288,11 @@ bool WorkingSet::point(const Problem& p, int nr) {
 void WorkingSet::bound_multipliers(const Problem& p, int nr) {
   const int n = p.n, nf = nf_;
   if (nf == n) return;
-  const auto L = [&](int i, int j) { return p.l[static_cast<std::ptrdiff_t>(p.ldl) * j + i]; };
   auto d = t_.head(n);
   for (int i = 0; i < n; ++i) d(i) = x_(i) - p.x_unc[i];
-  auto w = a_.head(n);  // L' d, by columns
-  for (int j = 0; j < n; ++j) {
-    double acc = 0.0;
-    for (int i = j; i < n; ++i) acc += L(i, j) * d(i);
-    w(j) = acc;
-  }
-  auto hd = d;  // H d = L w, column by column (contiguous), over d's storage
-  hd.setZero();
-  for (int k = 0; k < n; ++k) {
-    const double wk = w(k);
-    const double* lk = p.l + static_cast<std::ptrdiff_t>(p.ldl) * k;
-    for (int i = k; i < n; ++i) hd(i) += lk[i] * wk;
-  }
+  auto w = a_.head(n), hd = hd_.head(n);  // L' d, then H d = L (L' d)
+  dense::lower_multiply_transposed(p.l, p.ldl, n, d.data(), w.data());
+  dense::lower_multiply(p.l, p.ldl, n, w.data(), hd.data());
   for (int j = nf; j < n; ++j) {
     const int i = order_[static_cast<size_t>(j)];
     double g = hd(i);
@@ -273,16 +316,16 @@ void WorkingSet::drop_negative(const Problem& p, int nr, Visitor& visit) {
       continue;
     }
     if (keep != k) {
-      rows_[static_cast<size_t>(keep)] = rows_[static_cast<size_t>(k)];
+      schur_[static_cast<size_t>(keep)] = schur_[static_cast<size_t>(k)];
       r_(keep) = r_(k);
       y_(keep) = y_(k);
       for (int i = 0; i < n; ++i) v_(i, keep) = v_(i, k);
     }
     ++keep;
   }
-  rows_.resize(static_cast<size_t>(keep));
+  schur_.resize(static_cast<size_t>(keep));
   for (int j = nf; j < n; ++j)
-    if (ub_y_(j) < -dtol) visit.fix(order_[static_cast<size_t>(j)], 0);
+    if (ub_y_(j) < -dtol) visit.free(order_[static_cast<size_t>(j)]);
 }
 
 // members_ and y_out_: the fixed bounds by variable index (order_[nf..n) is ascending), then the rows.
@@ -295,7 +338,7 @@ void WorkingSet::write_members(int n, int nr) {
     y_out_(out++) = ub_y_(j);
   }
   for (int k = 0; k < nr; ++k) {
-    members_.push_back(rows_[static_cast<size_t>(k)]);
+    members_.push_back(schur_[static_cast<size_t>(k)]);
     y_out_(out++) = y_(k);
   }
 }
@@ -305,48 +348,45 @@ bool WorkingSet::solve(const double* l, int ldl, const double* inv_diag, int n, 
                        const Settings& settings) {
   const int max_n = static_cast<int>(v_.rows());
   changes_ = 0;
-  rows_.clear();
+  schur_.clear();
   members_.clear();
   if (n < 1 || n > max_n) return false;
   std::fill(side_.begin(), side_.begin() + n, static_cast<signed char>(0));
-  int taken = 0;
   for (const ActiveConstraint& c : guess) {
-    if (taken >= n) break;
+    if (static_cast<int>(schur_.size()) >= n) break;
     if (c.kind == ActiveConstraint::Kind::kRow) {
-      rows_.push_back(c);
-      ++taken;
-    } else if (c.index >= 0 && c.index < n && side_[static_cast<size_t>(c.index)] == 0) {
-      const bool lower = c.kind == ActiveConstraint::Kind::kLower;
-      if (std::isfinite(lower ? lb[c.index] : ub[c.index])) {
-        side_[static_cast<size_t>(c.index)] = lower ? -1 : 1;
-        ++taken;
-      }
+      schur_.push_back(c);
+    } else if (c.index >= 0 && c.index < n &&
+               std::isfinite(c.kind == ActiveConstraint::Kind::kLower ? lb[c.index] : ub[c.index])) {
+      schur_.push_back(c);
     }
   }
   const Problem p{l, ldl, inv_diag, n, x_unc, lb, ub, &rows, &settings};
   const double primal_tol = settings.guess_primal_tolerance;
-  int computed = 0;       // rows 0..computed-1 have their column of V and residual
-  bool fresh = true;      // the free set changed: eliminate again, dependent rows may leave
+  int computed = 0;   // Schur members 0..computed-1 have their column of V and residual
+  bool fresh = true;  // the free set changed: eliminate again, dependent members may leave
   for (int round = 0; round < settings.guess_rounds; ++round) {
     if (fresh) {
+      place_bounds(p);
       if (!eliminate(p)) return false;
       computed = 0;
     }
-    int nr = static_cast<int>(rows_.size());
+    int nr = static_cast<int>(schur_.size());
+
     add_columns(p, computed, nr);
     nr = factor_schur(p, fresh, nr);
     if (nr < 0 || !point(p, nr)) return false;
     bound_multipliers(p, nr);
     Visitor visit(*this, n);
     drop_negative(p, nr, visit);
-    computed = static_cast<int>(rows_.size());
+    computed = static_cast<int>(schur_.size());
     // Primal: free variables within their bounds, then every row of the source (members hold
     // with equality, to rounding).
     const auto x = x_.head(n);
     for (int a = 0; a < nf_; ++a) {
       const int i = order_[static_cast<size_t>(a)];
-      if (x(i) < lb[i] - primal_tol * (1.0 + std::abs(lb[i]))) visit.fix(i, -1);
-      else if (x(i) > ub[i] + primal_tol * (1.0 + std::abs(ub[i]))) visit.fix(i, 1);
+      if (x(i) < lb[i] - primal_tol * (1.0 + std::abs(lb[i]))) visit.bound(i, ActiveConstraint::Kind::kLower);
+      else if (x(i) > ub[i] + primal_tol * (1.0 + std::abs(ub[i]))) visit.bound(i, ActiveConstraint::Kind::kUpper);
     }
     rows.violated(x.data(), primal_tol, visit);
     if (visit.stuck) return false;

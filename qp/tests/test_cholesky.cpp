@@ -259,6 +259,33 @@ TEST(DenseCholesky, ProductsAndRankOneUpdateAreTheirDefinitions) {
     }
 }
 
+TEST(DenseCholesky, TriangularProductsAreTheirDefinitions) {
+  // y = L x and y = L' x with L lower triangular: bit for bit the sums in index order, the strict
+  // upper triangle (NaN here) never read, nothing beyond y written.
+  std::mt19937_64 rng = seeded_rng(67);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int n = 1; n <= 40; ++n) {
+    const int ldl = n + 3;
+    Eigen::MatrixXd L = Eigen::MatrixXd::NullaryExpr(ldl, n, [&] { return u(rng); });
+    for (int j = 0; j < n; ++j) L.col(j).head(j).setConstant(std::numeric_limits<double>::quiet_NaN());
+    const Eigen::VectorXd x = Eigen::VectorXd::NullaryExpr(n, [&] { return u(rng); });
+    for (const bool transposed : {false, true}) {
+      Eigen::VectorXd y = Eigen::VectorXd::Constant(n + 1, 9.0);
+      if (transposed) dense::lower_multiply_transposed(L.data(), ldl, n, x.data(), y.data());
+      else dense::lower_multiply(L.data(), ldl, n, x.data(), y.data());
+      for (int e = 0; e < n; ++e) {
+        double want = 0.0;
+        if (transposed)
+          for (int i = e; i < n; ++i) want += L(i, e) * x(i);
+        else
+          for (int k = 0; k <= e; ++k) want += L(e, k) * x(k);
+        ASSERT_EQ(y(e), want) << "n " << n << " entry " << e << " transposed " << transposed;
+      }
+      ASSERT_EQ(y(n), 9.0) << "entry beyond the result touched";
+    }
+  }
+}
+
 TEST(DenseCholesky, RejectsMatricesThatAreNotPositiveDefinite) {
   // Indefinite: eigenvalues 1 and -1.
   const double indefinite[4] = {0.0, 1.0, 1.0, 0.0};

@@ -64,6 +64,14 @@ void multiply(const double* a, int lda, int rows, int cols, const double* x, dou
 //! a dot product with x summed over the rows in order.
 void multiply_transposed(const double* a, int lda, int rows, int cols, const double* x, double* y);
 
+//! y := L x for L lower triangular (n x n; its strict upper triangle is not read), rows in blocks
+//! of up to eight; each y_i sums its columns in order. y must not overlap x.
+void lower_multiply(const double* l, int ldl, int n, const double* x, double* y);
+
+//! y := L' x for L as in lower_multiply(), columns in blocks of up to eight; each y_j sums rows
+//! j..n-1 in order. y must not overlap x.
+void lower_multiply_transposed(const double* l, int ldl, int n, const double* x, double* y);
+
 //! A := A - u v' for A (rows x cols, column-major), u (rows), v (cols): a rank-one update.
 void rank_one_sub(double* a, int lda, int rows, int cols, const double* u, const double* v);
 

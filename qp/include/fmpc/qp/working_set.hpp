@@ -76,7 +76,8 @@ class WorkingSet {
   bool solve(const double* l, int ldl, const double* inv_diag, int n, const double* x_unc, const double* lb,
              const double* ub, RowSource& rows, std::span<const ActiveConstraint> guess, const Settings& settings);
 
-  //! The working set after solve(): the fixed bounds by variable index, then the rows.
+  //! The working set after solve(): the eliminated bounds by variable index, then the members of
+  //! S (rows and the other bounds) in the order they were given or joined.
   std::span<const ActiveConstraint> members() const { return members_; }
   //! The multipliers (>= -tolerance) of members(), entry by entry.
   const double* multipliers() const { return y_out_.data(); }
@@ -99,6 +100,7 @@ class WorkingSet {
     RowSource* rows;
     const Settings* settings;
   };
+  void place_bounds(const Problem& p);
   bool eliminate(const Problem& p);
   void add_columns(const Problem& p, int first, int nr);
   int factor_schur(const Problem& p, bool may_drop, int nr);
@@ -106,12 +108,14 @@ class WorkingSet {
   void bound_multipliers(const Problem& p, int nr);
   void drop_negative(const Problem& p, int nr, Visitor& visit);
   void write_members(int n, int nr);
-  std::vector<ActiveConstraint> rows_;     //!< (capacity max_n) the row members
-  std::vector<ActiveConstraint> dropped_;  //!< (capacity max_n) rows dropped as dependent this round
+  //! (capacity max_n) the members in S: the rows, and the bounds unless they are eliminated
+  std::vector<ActiveConstraint> schur_;
+  std::vector<ActiveConstraint> dropped_;  //!< (capacity max_n) members dropped as dependent this round
   std::vector<ActiveConstraint> members_;  //!< (capacity max_n) the working set handed out
   std::vector<signed char> side_;          //!< (max_n) 0 free, -1 fixed at its lower bound, +1 at its upper one
   std::vector<int> order_;                 //!< (max_n) the free variables ascending, then the fixed ones
   int nf_ = 0;                             //!< free variables (order_[0..nf_))
+  bool eliminating_ = false;               //!< bound members are fixed (side_), not members of S
   //! (max_n x max_n) one column per row member: rows 0..nf-1 V = L_FF^-1 a_F, rows nf..n-1 a_B
   //! (row-major: dense::forward_rows)
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> v_;
@@ -123,8 +127,9 @@ class WorkingSet {
   const double* xr_ptr_ = nullptr;  //!< the reduced unconstrained optimum (x_unc itself, or xr_)
   //! (max_n) residuals at the reduced unconstrained optimum, multipliers, scratch, point, a
   //! normal, 1 / diag of the factor of S and of lff_, the reduced unconstrained optimum (x_F on F,
-  //! the bounds on B), multipliers of the fixed bounds (order_[nf..n)), multipliers handed out
-  Eigen::VectorXd r_, y_, t_, x_, a_, s_inv_, lff_inv_, xr_, ub_y_, y_out_;
+  //! the bounds on B), multipliers of the fixed bounds (order_[nf..n)), multipliers handed out,
+  //! H (x - x_unc)
+  Eigen::VectorXd r_, y_, t_, x_, a_, s_inv_, lff_inv_, xr_, ub_y_, y_out_, hd_;
   int changes_ = 0;
 };
 
