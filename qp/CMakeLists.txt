@@ -1,5 +1,5 @@
 # fmpc::qp: the dense QP solver (Eigen only). fmpc::qp_io: the JSON-lines QP exchange format.
-add_library(fmpc_qp src/solver.cpp src/working_set.cpp src/kkt.cpp src/cholesky.cpp)
+add_library(fmpc_qp src/solver.cpp src/dual.cpp src/working_set.cpp src/kkt.cpp src/cholesky.cpp)
 add_library(fmpc::qp ALIAS fmpc_qp)
 # The dense kernels' clones (plain and AVX2) must round alike: no fused multiply-add in either.
 set_source_files_properties(src/cholesky.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)
