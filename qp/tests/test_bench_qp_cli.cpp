@@ -58,7 +58,7 @@ TEST(BenchQpCommand, SolvesAFileAndWritesJson) {
       r.step = i / 3;
       r.x = kp.xstar;
       r.status = "optimal";
-      if (i % 4 == 0) r.name = "p" + std::to_string(i);
+      if (i % 4 == 0) r.name = std::string("p").append(std::to_string(i));
       write_qp(out, r);
       objectives.push_back(kp.objstar);
     }
@@ -103,6 +103,70 @@ TEST(BenchQpCommand, SolvesAFileAndWritesJson) {
   const std::string err = slurp(dir / "stderr.txt");
   EXPECT_NE(err.find("bad.jsonl:2: key 'H'"), std::string::npos) << err;
   EXPECT_EQ(run(exe + " bench qp " + (dir / "qps.jsonl").string() + " --reps 0 2> /dev/null"), 2);
+  fs::remove_all(dir);
+}
+
+
+TEST(BenchQpCommand, ComparesWithAnotherSolversResults) {
+  const fs::path dir = fs::temp_directory_path() / ("fmpc_bench_qp_cmp_" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  std::mt19937_64 rng(test_seed(37));
+  {
+    std::ofstream out(dir / "qps.jsonl");
+    for (int i = 0; i < 24; ++i) {
+      KnownOptions o;
+      o.n = 3 + i % 10;
+      o.m = 2 + 2 * (i % 7);
+      o.active_fraction = 0.5;
+      const KnownProblem kp = known_problem(o, rng);
+      QpRecord r;
+      r.H = kp.p.H;
+      r.f = kp.p.f;
+      r.lb = kp.p.lb;
+      r.ub = kp.p.ub;
+      r.A = kp.p.A;
+      r.b = kp.p.b;
+      write_qp(out, r);
+    }
+    out << R"({"n":1,"m":2,"H":[1],"f":[0],"lb":[null],"ub":[null],"A":[1,-1],"b":[-1,-1]})" << "\n";
+  }
+  const std::string exe = FMPC_EXE;
+  ASSERT_EQ(run(exe + " bench qp " + (dir / "qps.jsonl").string() + " --reps 3 --json " + (dir / "out.json").string() +
+                " > /dev/null"),
+            0);
+  const nlohmann::json j = nlohmann::json::parse(slurp(dir / "out.json"));
+  // --compare: "another solver" made from our own results, 10^4 times as slow on every QP (our
+  // times are measured again, so the ratios are about 1e-4, printed 0.00), one x moved by 1 (a
+  // worse objective or a violated row: a wrong "optimal"), one iteration limit: it solved 23 of
+  // 25 (the infeasible QP included), one wrong.
+  {
+    nlohmann::json other = j;
+    for (auto& e : other["problems"]) {
+      e["cold_us"] = 1e4 * e["cold_us"].get<double>();
+      e["warm_us"] = 1e4 * e["warm_us"].get<double>();
+    }
+    other["problems"][3]["x"][0] = other["problems"][3]["x"][0].get<double>() + 1.0;
+    other["problems"][8]["status"] = "iteration_limit";
+    std::ofstream(dir / "other.json") << other.dump();
+  }
+  ASSERT_EQ(run(exe + " bench qp " + (dir / "qps.jsonl").string() + " --reps 3 --compare " +
+                (dir / "other.json").string() + " > " + (dir / "compare.txt").string()),
+            0);
+  const std::string cmp = slurp(dir / "compare.txt");
+  EXPECT_NE(cmp.find("all          cold: ours/other 0.00"), std::string::npos) << cmp;
+  EXPECT_NE(cmp.find("solved at 1e-9: ours 25/25, other 23/25; other \"optimal\" but wrong (beyond 1e-6): 1"),
+            std::string::npos)
+      << cmp;
+  {
+    nlohmann::json shorter = j;
+    shorter["problems"].erase(0);
+    std::ofstream(dir / "short.json") << shorter.dump();
+  }
+  EXPECT_EQ(run(exe + " bench qp " + (dir / "qps.jsonl").string() + " --compare " + (dir / "short.json").string() +
+                " > /dev/null 2> " + (dir / "stderr.txt").string()),
+            2);
+  EXPECT_NE(slurp(dir / "stderr.txt").find("short.json: key 'problems': 24 entries, the QP file has 25"),
+            std::string::npos);
   fs::remove_all(dir);
 }
 
