@@ -258,14 +258,15 @@ int cmd_bench_swarm(const Args& args) {
   std::vector<sim::SwarmBenchResult> results;
   std::printf("swarm bench: generated swarms (2 m spacing, 4-nearest graph, 0.1 columns per quadcopter, sensing 3 m),\n"
               "%d steps after %d warm-up steps, %d threads, T = 0.1 s\n", steps, warmup, threads);
-  std::printf("  agents  step median [ms]  p99 [ms]  real-time x  per agent [us]  CPU per agent [us]  solve median [us]  RSS [MiB]  relaxed  fallback\n");
+  std::printf("  agents  step median [ms]  p99 [ms]  real-time x  per agent [us]  CPU per agent [us]  solve median [us]  RSS [MiB]  per agent [KiB]  relaxed  fallback\n");
   for (int n : sizes) {
     sim::SwarmSpec spec;
     spec.agents = n;
     spec.seed = static_cast<std::uint64_t>(p.integer("--seed", 1));
     const auto r = sim::bench_swarm(spec, steps, warmup, threads);
-    std::printf("  %6d  %16.3f  %8.3f  %11.1f  %14.2f  %18.2f  %17.2f  %9.1f  %7d  %8d\n", r.agents, r.step_ms_median, r.step_ms_p99,
-                r.realtime_factor, r.agent_us, r.cpu_us_per_agent, r.solve_us_median, r.rss_mb, r.relaxed, r.fallback);
+    std::printf("  %6d  %16.3f  %8.3f  %11.1f  %14.2f  %18.2f  %17.2f  %9.1f  %15.1f  %7d  %8d\n", r.agents, r.step_ms_median,
+                r.step_ms_p99, r.realtime_factor, r.agent_us, r.cpu_us_per_agent, r.solve_us_median, r.rss_mb,
+                r.rss_kb_per_agent, r.relaxed, r.fallback);
     std::fflush(stdout);
     results.push_back(r);
   }

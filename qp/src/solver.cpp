@@ -173,15 +173,30 @@ Solver& Solver::operator=(Solver&&) noexcept = default;
 
 Status Solver::solve(const MatRef& H, const VecRef& f, const VecRef& lb, const VecRef& ub, const MatRef& A,
                      const VecRef& b, bool warm_start) {
-  const Status st = impl_->prepare_h(H);
+  Impl& im = *impl_;
+  if (warm_start && im.holds_hessian(H)) return im.solve(f, lb, ub, A, b, true);
+  im.h_held = false;
+  const Status st = im.prepare_h(H);
   if (st != Status::kOptimal) {
-    impl_->fail(st, (H.rows() >= 1 && H.rows() <= impl_->max_n && f.size() == H.rows()) ? static_cast<int>(H.rows()) : -1);
+    im.fail(st, (H.rows() >= 1 && H.rows() <= im.max_n && f.size() == H.rows()) ? static_cast<int>(H.rows()) : -1);
     return st;
   }
-  return impl_->solve(f, lb, ub, A, b, warm_start);
+  const int n = im.n;
+  for (int j = 0; j < n; ++j) std::memcpy(im.H_held.col(j).data(), H.col(j).data(), sizeof(double) * static_cast<size_t>(n));
+  im.h_held = true;
+  return im.solve(f, lb, ub, A, b, warm_start);
+}
+
+//! True if L factors H bit for bit as given to the last solve(H) (n x n, every entry compared).
+bool Solver::Impl::holds_hessian(const MatRef& H) const {
+  if (!h_held || n < 1 || H.rows() != n || H.cols() != n) return false;
+  for (int j = 0; j < n; ++j)
+    if (std::memcmp(H_held.col(j).data(), H.col(j).data(), sizeof(double) * static_cast<size_t>(n)) != 0) return false;
+  return true;
 }
 
 Status Solver::prepare(const MatRef& H) {
+  impl_->h_held = false;
   const Status st = impl_->prepare_h(H);
   if (st != Status::kOptimal) impl_->fail(st, -1);
   else impl_->invert_factor();  // a prepared Hessian serves many solves: form J0 now
@@ -190,6 +205,7 @@ Status Solver::prepare(const MatRef& H) {
 Status Solver::prepare_factor(const MatRef& L) {
   // J0 = L^-T is formed by the first solve that adds a constraint (none if the unconstrained
   // optimum or a guessed working set is the answer: those need L only).
+  impl_->h_held = false;
   const Status st = impl_->prepare_l(L);
   if (st != Status::kOptimal) impl_->fail(st, -1);
   return st;

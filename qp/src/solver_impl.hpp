@@ -44,6 +44,10 @@ struct Solver::Impl {
   //! it again. j0_ready itself stays false until then, so every solve computes exactly what it
   //! did without this (the unconstrained optimum by L, the first constraint by the same J0).
   bool j0_cached = false;
+  //! (max_n x max_n, not zeroed: untouched unless solve(H) runs) the H that L factors, when it was
+  //! given to solve(H) (h_held); a warm solve(H) with the same bits keeps L and J0.
+  MatrixXd H_held;
+  bool h_held = false;
 
   // Working factorisation: J = L^-T Q (n x n), R (q x q upper triangular), q active constraints.
   MatrixXd J, R;  // (max_n x max_n)
@@ -97,6 +101,7 @@ struct Solver::Impl {
     active_out.reserve(static_cast<size_t>(nmax));
     warm.reserve(static_cast<size_t>(nmax));
     guess_in.reserve(static_cast<size_t>(nmax));
+    H_held.resize(nmax, nmax);
   }
 
   // ---- dense kernels on the workspace (qp::dense, column-major, leading dimension max_n) ----
@@ -174,6 +179,7 @@ struct Solver::Impl {
   // ---- setup and outputs (solver.cpp) ----
   Status prepare_h(const MatRef& H);
   Status prepare_l(const MatRef& Lin);
+  bool holds_hessian(const MatRef& H) const;
   void invert_factor();
   Status finish(Status st);
   void fail(Status st, int nn);

@@ -274,6 +274,33 @@ TEST(QpSolver, WarmStartMatchesCold) {
   EXPECT_LT((cold.x() - warm.x()).norm(), 1e-8 * (1.0 + cold.x().norm()));
 }
 
+TEST(QpSolver, WarmSolveKeepsTheFactorOfAnUnchangedHessian) {
+  // A warm solve(H) with H bit for bit the previous one keeps the factor and its inverse. Oracle:
+  // a second solver on the same sequence made to factor every time (prepare() of another matrix
+  // in between drops what it holds, the working set stays): the same bits and iteration counts.
+  // A changed H (its diagonal raised) must be factored again: the same bits as the oracle too.
+  std::mt19937_64 rng(test_seed(17));
+  std::normal_distribution<double> g;
+  Solver held(30, 60), fresh(30, 60);
+  const Eigen::MatrixXd other = Eigen::MatrixXd::Identity(2, 2);
+  for (int seq = 0; seq < 10; ++seq) {
+    const int n = 6 + 2 * seq, m = 10 + 5 * seq;
+    Problem p = random_problem(n, m, 100.0, rng);
+    const Eigen::VectorXd f0 = p.f;
+    for (int step = 0; step < 12; ++step) {
+      if (step == 8) p.H.diagonal().array() += 0.5;
+      p.f = f0 + 0.05 * step * Eigen::VectorXd::NullaryExpr(n, [&] { return g(rng); });
+      ASSERT_EQ(fresh.prepare(other), Status::kOptimal);
+      const Status sf = solve(fresh, p, true), sh = solve(held, p, true);
+      ASSERT_EQ(sh, sf) << "sequence " << seq << " step " << step;
+      ASSERT_EQ(sh, Status::kOptimal);
+      EXPECT_EQ(held.iterations(), fresh.iterations()) << "sequence " << seq << " step " << step;
+      for (int i = 0; i < n; ++i) ASSERT_EQ(held.x()(i), fresh.x()(i)) << "sequence " << seq << " step " << step;
+      EXPECT_LT(kkt(p, held).max(), 1e-8);
+    }
+  }
+}
+
 TEST(QpSolver, GuessedWorkingSetIsCheckedAsAWhole) {
   // set_warm_start(S) then a warm solve: S is first checked as a whole (reduced KKT system with
   // the bound variables eliminated, then primal-dual rounds). The oracle is the cold solve: same

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <ctime>
 #include <fstream>
+#include <malloc.h>
 
 #include <algorithm>
 #include <cmath>
@@ -178,6 +179,8 @@ double rss_mb() {
 }  // namespace
 
 SwarmBenchResult bench_swarm(const SwarmSpec& spec, int steps, int warmup, int threads) {
+  malloc_trim(0);  // what an earlier run freed goes back to the system: the baseline is what is live
+  const double rss_before = rss_mb();
   const Scenario s = make_swarm(spec);
   SimulatorOptions opt;
   opt.threads = threads;
@@ -218,6 +221,7 @@ SwarmBenchResult bench_swarm(const SwarmSpec& spec, int steps, int warmup, int t
   r.cpu_us_per_agent = cpu[rank(cpu.size(), 0.5)];
   r.solve_us_median = solve[rank(solve.size(), 0.5)];
   r.rss_mb = rss_mb();
+  r.rss_kb_per_agent = (r.rss_mb - rss_before) * 1024.0 / spec.agents;
   r.load_average = load_average();
   return r;
 }
@@ -231,6 +235,7 @@ std::string swarm_bench_json(const std::vector<SwarmBenchResult>& results) {
                           {"step_ms_p99", r.step_ms_p99},
                           {"realtime_factor", r.realtime_factor},
                           {"rss_mb", r.rss_mb},
+                          {"rss_kb_per_agent", r.rss_kb_per_agent},
                           {"agent_us", r.agent_us},
                           {"cpu_us_per_agent", r.cpu_us_per_agent},
                           {"solve_us_median", r.solve_us_median},

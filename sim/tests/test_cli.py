@@ -203,8 +203,9 @@ class Cli(unittest.TestCase):
             j = json.load(f)
         self.assertEqual([e["agents"] for e in j["swarm"]], [10, 40])
         for e in j["swarm"]:
-            for key in ["step_ms_median", "step_ms_p99", "realtime_factor", "rss_mb", "cpu_us_per_agent"]:
+            for key in ["step_ms_median", "step_ms_p99", "realtime_factor", "rss_mb", "rss_kb_per_agent", "cpu_us_per_agent"]:
                 self.assertGreater(e[key], 0.0, key)
+            self.assertLessEqual(e["rss_kb_per_agent"] * e["agents"] / 1024.0, e["rss_mb"])
             self.assertLessEqual(e["step_ms_median"], e["step_ms_p99"])
             self.assertAlmostEqual(e["realtime_factor"], 100.0 / e["step_ms_median"], delta=1e-6 * e["realtime_factor"])
         self.assertEqual(run("bench", "swarm", "--agents", "1").returncode, 2)

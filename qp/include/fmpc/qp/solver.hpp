@@ -46,9 +46,9 @@ const char* to_string(Status status);
 struct Settings {
   int max_iterations = 0;        //!< active-set changes per solve; 0 means 5 * (n + m) + 10
   double tolerance = 1e-9;       //!< primal feasibility and dual-sign tolerance (relative to row scale)
-  // Guessed working sets checked by qp::WorkingSet (working_set.hpp; the controller's remembered
-  // sets; the solver's own set_warm_start() check keeps 4 rounds at `tolerance`, docs/qp.md).
-  // Stricter than `tolerance`, so that an accepted guess is the dual method's optimum to rounding.
+  // Guessed working sets checked by qp::WorkingSet (working_set.hpp): the controller's remembered
+  // sets and the set given to set_warm_start() (docs/qp.md). Stricter than `tolerance`, so that
+  // an accepted guess is the dual method's optimum to rounding.
   int guess_rounds = 8;                  //!< primal-dual rounds before the guess is given up
   double guess_primal_tolerance = 1e-10; //!< rows and bounds, relative to 1 + |b| (rows: as the source scales them)
   double guess_dual_tolerance = 1e-9;    //!< multipliers, relative to 1 + max |y|
@@ -77,8 +77,11 @@ class Solver {
   Solver& operator=(Solver&&) noexcept;
 
   //! Solves the QP. H (n x n) symmetric, f (n), lb/ub (n), A (m x n), b (m); m may be 0.
-  //! If warm_start is true, the active set of the previous solve (same n) is tried first.
-  //! Factors H on every call (O(n^3)); H is left prepared for solve_prepared().
+  //! If warm_start is true, the active set of the previous solve (same n) is tried first, and
+  //! an H bit for bit the one factored by the previous solve() (a receding-horizon sequence with
+  //! constant weights) keeps that factor and its inverse (O(n^2) to compare, no O(n^3) work; the
+  //! same bits as factoring again). Otherwise factors H (O(n^3)); H is left prepared for
+  //! solve_prepared().
   //! Invalid input: n < 1 or n > max_n, m > max_m, mismatched sizes, NaN/inf in H, f, A, b,
   //! NaN in lb/ub, lb > ub, lb = +inf, ub = -inf, or H not symmetric (relative 1e-8).
   Status solve(const Eigen::Ref<const Eigen::MatrixXd>& H, const Eigen::Ref<const Eigen::VectorXd>& f,
@@ -104,8 +107,8 @@ class Solver {
   //! Replaces the working set that the next warm-started solve tries first (for example the
   //! previous step's set shifted by one step). At most max_n entries are kept; entries out of
   //! range or linearly dependent in the next problem are skipped. The next warm-started solve
-  //! first checks the set as a whole: the equality-constrained optimum on it (bounds eliminated,
-  //! one reduced KKT solve) and every KKT condition, with up to 4 primal-dual active-set rounds
+  //! first checks the set as a whole (qp::WorkingSet): the equality-constrained optimum on it
+  //! and every KKT condition, with up to Settings::guess_rounds primal-dual active-set rounds
   //! (violated rows and bounds join, negative multipliers leave); if they hold, that is the
   //! optimum and the solve returns at once (iterations() = the changes made). Otherwise the dual
   //! method starts from the set as before. Either way the result is the optimum of the QP.

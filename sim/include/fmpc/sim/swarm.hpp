@@ -37,13 +37,16 @@ struct SwarmBenchResult {
   double cpu_us_per_agent = 0.0;
   double solve_us_median = 0.0;  //!< controller build + solve time per quadcopter-step [us]
   double rss_mb = 0.0;           //!< resident memory after the run [MiB]
+  //! (resident memory after the run - before the swarm was made, freed heap returned to the
+  //! system first: malloc_trim) / agents [KiB]: what one quadcopter costs in memory
+  double rss_kb_per_agent = 0.0;
   double load_average = 0.0;     //!< 1-minute load average after the run (/proc/loadavg): judge wall times by it
   int relaxed = 0, fallback = 0; //!< quadcopter-steps with those statuses
 };
 
 //! Flies make_swarm(spec) for warmup + steps swarm steps on `threads` threads, timing each step.
 SwarmBenchResult bench_swarm(const SwarmSpec& spec, int steps, int warmup, int threads);
-//! {"swarm": [{"agents": N, "step_ms_median": .., "step_ms_p99": .., "realtime_factor": .., "rss_mb": .., ...}]}
+//! {"swarm": [{"agents": N, "step_ms_median": .., "step_ms_p99": .., "realtime_factor": .., "rss_mb": .., "rss_kb_per_agent": .., ...}]}
 std::string swarm_bench_json(const std::vector<SwarmBenchResult>& results);
 
 }  // namespace fmpc::sim
