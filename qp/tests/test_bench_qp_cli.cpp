@@ -34,6 +34,25 @@ std::string slurp(const fs::path& p) {
   return s.str();
 }
 
+//! QP i of the generated files: known optimum by construction, 3..12 variables, 2..14 rows.
+QpRecord known_record(int i, std::mt19937_64& rng, double* objective = nullptr) {
+  KnownOptions o;
+  o.n = 3 + i % 10;
+  o.m = 2 + 2 * (i % 7);
+  o.active_fraction = 0.5;
+  const KnownProblem kp = known_problem(o, rng);
+  QpRecord r;
+  r.H = kp.p.H;
+  r.f = kp.p.f;
+  r.lb = kp.p.lb;
+  r.ub = kp.p.ub;
+  r.A = kp.p.A;
+  r.b = kp.p.b;
+  r.x = kp.xstar;
+  if (objective) *objective = kp.objstar;
+  return r;
+}
+
 TEST(BenchQpCommand, SolvesAFileAndWritesJson) {
   const fs::path dir = fs::temp_directory_path() / ("fmpc_bench_qp_" + std::to_string(::getpid()));
   fs::create_directories(dir);
@@ -42,25 +61,14 @@ TEST(BenchQpCommand, SolvesAFileAndWritesJson) {
   {
     std::ofstream out(dir / "qps.jsonl");
     for (int i = 0; i < 24; ++i) {
-      KnownOptions o;
-      o.n = 3 + i % 10;
-      o.m = 2 + 2 * (i % 7);
-      o.active_fraction = 0.5;
-      const KnownProblem kp = known_problem(o, rng);
-      QpRecord r;
-      r.H = kp.p.H;
-      r.f = kp.p.f;
-      r.lb = kp.p.lb;
-      r.ub = kp.p.ub;
-      r.A = kp.p.A;
-      r.b = kp.p.b;
+      double objective = 0.0;
+      QpRecord r = known_record(i, rng, &objective);
       r.agent = i % 3;
       r.step = i / 3;
-      r.x = kp.xstar;
       r.status = "optimal";
       if (i % 4 == 0) r.name = std::string("p").append(std::to_string(i));
       write_qp(out, r);
-      objectives.push_back(kp.objstar);
+      objectives.push_back(objective);
     }
     // A QP from elsewhere: no agent or step, unknown keys, infeasible.
     out << R"({"n":1,"m":2,"H":[1],"f":[0],"lb":[null],"ub":[null],"A":[1,-1],"b":[-1,-1],"origin":"hand"})" << "\n";
@@ -114,18 +122,8 @@ TEST(BenchQpCommand, ComparesWithAnotherSolversResults) {
   {
     std::ofstream out(dir / "qps.jsonl");
     for (int i = 0; i < 24; ++i) {
-      KnownOptions o;
-      o.n = 3 + i % 10;
-      o.m = 2 + 2 * (i % 7);
-      o.active_fraction = 0.5;
-      const KnownProblem kp = known_problem(o, rng);
-      QpRecord r;
-      r.H = kp.p.H;
-      r.f = kp.p.f;
-      r.lb = kp.p.lb;
-      r.ub = kp.p.ub;
-      r.A = kp.p.A;
-      r.b = kp.p.b;
+      QpRecord r = known_record(i, rng);
+      r.x.reset();  // a file without solutions
       write_qp(out, r);
     }
     out << R"({"n":1,"m":2,"H":[1],"f":[0],"lb":[null],"ub":[null],"A":[1,-1],"b":[-1,-1]})" << "\n";
