@@ -5,10 +5,12 @@
 #include <cstdio>
 
 #if defined(FMPC_NET_RUNTIME)
+#include <fmpc/net/mission_command.hpp>
 #include <fmpc/net/runtime.hpp>
 #include <fmpc/net/security.hpp>
 #include <fmpc/net/stats.hpp>
 #include <fmpc/sim/metrics.hpp>
+#include <fmpc/sim/mission.hpp>
 #include <fmpc/sim/scenario.hpp>
 
 #include <nlohmann/json.hpp>
@@ -29,6 +31,7 @@
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace fmpc::app {
@@ -292,6 +295,125 @@ int cmd_keys(const Args& args) {
   return 0;
 }
 
+namespace {
+
+//! "x,y,z" as a point (--goal).
+Eigen::Vector3d parse_point(const std::string& option, const std::string& text) {
+  Eigen::Vector3d p;
+  std::string item;
+  int a = 0;
+  for (char c : text + ",") {
+    if (c != ',') {
+      item += c;
+      continue;
+    }
+    size_t used = 0;
+    double v = 0.0;
+    try {
+      v = std::stod(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (a >= 3 || used == 0 || used != item.size() || !std::isfinite(v))
+      throw std::invalid_argument(option + ": '" + text + "' must be three finite numbers x,y,z");
+    p[a++] = v;
+    item.clear();
+  }
+  if (a != 3) throw std::invalid_argument(option + ": '" + text + "' must be three finite numbers x,y,z");
+  return p;
+}
+
+}  // namespace
+
+// fmpc command: one live mission command on rt/fmpc/mission (issue 14, docs/dds.md "Mission
+// commands"), as the commander (its enclave with --secure). Waits for the readers, writes, and
+// waits for every matched reader to acknowledge it before leaving.
+int cmd_command(const Args& args) {
+  const ArgParser p(args,
+                    {"--goal", "--waypoints", "--formation", "--assign", "--at", "--scenario", "--readers", "--wait", "--domain",
+                     "--partition", "--dds-config", "--secure", "--interface", "--peers", "--lease"},
+                    {});
+  if (!p.positionals().empty()) throw std::invalid_argument("unexpected argument '" + p.positionals()[0] + "' (options only)");
+  const int kinds = static_cast<int>(p.value("--goal").has_value()) + static_cast<int>(p.value("--waypoints").has_value()) +
+                    static_cast<int>(p.value("--formation").has_value());
+  if (kinds != 1)
+    throw std::invalid_argument("usage: fmpc command --goal x,y,z | --waypoints FILE | --formation FILE [--assign optimal] [--at T] "
+                                "[--scenario FILE] [--readers N] [DDS options] (give exactly one of the three)");
+  sim::MissionEvent e;
+  if (const auto g = p.value("--goal")) {
+    e.kind = sim::MissionEvent::Kind::kGoal;
+    e.points = {parse_point("--goal", *g)};
+  } else if (const auto w = p.value("--waypoints")) {
+    e.kind = sim::MissionEvent::Kind::kWaypoints;
+    e.points = sim::load_points(*w);
+  } else {
+    e.kind = sim::MissionEvent::Kind::kFormation;
+    e.formation = sim::load_points(*p.value("--formation"));
+  }
+  if (const auto a = p.value("--assign")) {
+    if (e.kind != sim::MissionEvent::Kind::kFormation) throw std::invalid_argument("--assign: belongs to --formation");
+    if (*a != "optimal" && *a != "keep") throw std::invalid_argument("--assign: '" + *a + "' must be optimal or keep");
+    e.assign = *a == "optimal" ? sim::MissionEvent::Assign::kOptimal : sim::MissionEvent::Assign::kKeep;
+  }
+  const double at = p.value("--at") ? p.number("--at", -1.0) : -1.0;  // < 0: at once
+  if (p.value("--at") && !(at >= 0.0 && std::isfinite(at))) throw std::invalid_argument("--at: " + *p.value("--at") + " must be a time >= 0 [s]");
+  net::MissionCommandMsg msg;
+  net::to_dds(e, at, msg);
+  // With the scenario: judged here as every receiver will (exit 2 with the reason), and the
+  // readers to wait for are its agents and the world.
+  int readers = static_cast<int>(p.integer("--readers", 1));
+  net::RuntimeOptions o;
+  o.dds.domain = static_cast<int>(p.integer("--domain", 0));
+  o.dds.partition = p.value("--partition").value_or("");
+  o.dds.config = p.value("--dds-config").value_or("");
+  o.dds = net::with_environment(o.dds);
+  o.dds.lease_duration = p.number("--lease", o.dds.lease_duration);
+  o.dds.interface = p.value("--interface").value_or(o.dds.interface);
+  if (const auto peers = p.value("--peers")) {
+    std::string item;
+    for (char c : *peers + ",") {
+      if (c != ',') item += c;
+      else if (!item.empty()) o.dds.peers.push_back(std::exchange(item, std::string()));
+    }
+  }
+  o.dds.keystore = p.value("--secure").value_or("");
+  if (p.value("--secure") && o.dds.keystore.empty()) throw std::invalid_argument("--secure: needs a keystore directory");
+  if (!o.dds.keystore.empty()) o.dds.enclave = net::kCommanderEnclave;
+  o.validate();
+  if (const auto file = p.value("--scenario")) {
+    const sim::Scenario sc = sim::load_scenario(*file);
+    const sim::Mission mission(sc);
+    const net::Verdict v = net::judge(msg, net::mission_limits(sc, net::bounds_of(sc, o)), mission);
+    if (v != net::Verdict::kAccepted)
+      throw std::invalid_argument(*file + ": the swarm would reject this command (" + std::string(net::to_string(v)) +
+                                  "; docs/dds.md, \"Mission commands\")");
+    if (!p.value("--readers")) {
+      readers = 1;  // the world
+      for (const auto& a : sc.agents) readers += a.controlled ? 1 : 0;
+    }
+  }
+  if (readers < 1) throw std::invalid_argument("--readers: " + std::to_string(readers) + " must be at least 1");
+  const double wait = p.number("--wait", 30.0);
+  if (!(wait > 0.0)) throw std::invalid_argument("--wait: must be positive [s]");
+  const net::Participant participant(o.dds);
+  const net::Writer<net::MissionCommandMsg> writer(participant, net::mission_topic(), net::kMissionQos);
+  if (!writer.wait_matched(readers, wait)) {
+    std::fprintf(stderr, "fmpc command: %d of %d readers of %s found within %.0f s\n", writer.matched(), readers,
+                 net::mission_topic().c_str(), wait);
+    return 1;
+  }
+  if (!writer.write(msg)) {
+    std::fprintf(stderr, "fmpc command: the write was refused\n");
+    return 1;
+  }
+  const bool acked = dds_wait_for_acks(writer.get(), static_cast<dds_duration_t>(wait * 1e9)) == DDS_RETCODE_OK;
+  std::printf("command: %s%s to %d readers, %s\n",
+              e.kind == sim::MissionEvent::Kind::kGoal ? "goal" : e.kind == sim::MissionEvent::Kind::kWaypoints ? "waypoints" : "formation",
+              at >= 0.0 ? (" at " + std::to_string(at) + " s").c_str() : " at once", writer.matched(),
+              acked ? "acknowledged" : "not acknowledged by all");
+  return acked ? 0 : 1;
+}
+
 int cmd_bench_dds(const Args& args) {
   const ArgParser p(args, {"--agents", "--seconds", "--out", "--domain", "--rate", "--baseline"}, {"--secure"});
   const int n = static_cast<int>(p.integer("--agents", 16));
@@ -432,6 +554,7 @@ int cmd_world(const Args&) { return no_dds("world"); }
 int cmd_launch(const Args&) { return no_dds("launch"); }
 int cmd_bench_dds(const Args&) { return no_dds("bench dds"); }
 int cmd_keys(const Args&) { return no_dds("keys"); }
+int cmd_command(const Args&) { return no_dds("command"); }
 }  // namespace fmpc::app
 
 #endif

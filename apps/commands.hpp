@@ -26,6 +26,7 @@ int cmd_world(const Args& args);       // fmpc world SCENARIO                   
 int cmd_launch(const Args& args);      // fmpc launch SCENARIO [--out DIR] [--mode ...] [faults]  (cmd_net.cpp)
 int cmd_bench_dds(const Args& args);   // fmpc bench dds [--agents 16] [--seconds 60] [--secure DIR] (cmd_net.cpp)
 int cmd_keys(const Args& args);        // fmpc keys init DIR | keys add DIR --agents N            (cmd_net.cpp)
+int cmd_command(const Args& args);     // fmpc command --goal x,y,z | --waypoints F | --formation F (cmd_net.cpp)
 int cmd_view(const Args& args);        // fmpc view DIR [--out FILE] [--plans auto|all|none]      (cmd_view.cpp)
 //! Writes the replay page of run folder `dir` to `out` and says so (fmpc view, fmpc run --view).
 int write_view(const std::string& dir, const std::string& out, const std::string& plans);

@@ -21,7 +21,8 @@ constexpr const char* kUsage =
     "  agent SCENARIO --id I                          one quadcopter's controller as a DDS process\n"
     "  world SCENARIO                                 the simulated world (mocap + vehicles) as a DDS process\n"
     "  launch SCENARIO [--out DIR] [--secure DIR]     world + one agent process per quadcopter\n"
-    "  keys init DIR | keys add DIR --agents N        DDS Security keystore (SROS2 layout)\n";
+    "  keys init DIR | keys add DIR --agents N        DDS Security keystore (SROS2 layout)\n"
+    "  command --goal x,y,z | --waypoints F | --formation F [--assign optimal] [--at T]   a live mission command\n";
 
 int dispatch(const std::string& command, const fmpc::app::Args& rest) {
   using namespace fmpc::app;
@@ -35,6 +36,7 @@ int dispatch(const std::string& command, const fmpc::app::Args& rest) {
   if (command == "world") return cmd_world(rest);
   if (command == "launch") return cmd_launch(rest);
   if (command == "keys") return cmd_keys(rest);
+  if (command == "command") return cmd_command(rest);
   if (command == "bench") {
     if (rest.empty()) throw std::invalid_argument("bench needs one of: step, qp, swarm, dds");
     const Args sub(rest.begin() + 1, rest.end());

@@ -35,7 +35,7 @@ endif()
 # The processes (agent, world, launch) need the simulator's scenarios, plants and metrics.
 if(TARGET fmpc_sim)
   find_package(nlohmann_json 3 REQUIRED)
-  target_sources(fmpc_net PRIVATE src/signals.cpp src/runtime_common.cpp src/agent.cpp src/world.cpp src/launch.cpp)
+  target_sources(fmpc_net PRIVATE src/signals.cpp src/runtime_common.cpp src/mission_command.cpp src/agent.cpp src/world.cpp src/launch.cpp)
   target_link_libraries(fmpc_net PUBLIC fmpc::sim nlohmann_json::nlohmann_json)
   target_compile_definitions(fmpc_net PUBLIC FMPC_NET_RUNTIME=1)
 endif()

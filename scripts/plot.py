@@ -7,8 +7,13 @@ writes, into DIR:
   distances.png   distances between quadcopters (neighbours solid, others dotted) and to the
                   obstacles over time, with D and E
   controls.png    the commands u_x, u_y, u_z of every quadcopter with the velocity limits
-  consensus.png   the virtual agents z_i = x_i - d_i reaching consensus (Fig. 8b)
+  consensus.png   the virtual agents z_i = x_i - d_i reaching consensus (Fig. 8b); with a mission,
+                  d_i is the displacement of the slot quadcopter i holds, and a panel shows the slots
+With a mission (issue 14: mission.csv and summary.json's "mission"), paths_xy.png also draws the
+leader's path and where each event began, every time plot marks the event times, and
+  mission.png     the formation's reference point against the leader: x-y and the error over time
 Debian's matplotlib (Agg backend) and PyYAML only."""
+import json
 import csv
 import os
 import sys
@@ -38,6 +43,44 @@ def load(folder):
     return sc, t, x, u
 
 
+def load_mission(folder, sc, t):
+    """mission.csv and summary.json's mission events, or None without a mission: the leader [steps x 3]
+    (None without one), the last event applied, the slots [steps x n], the displacements in force
+    [steps x n x 3] and the events (at, kind, points)."""
+    path = os.path.join(folder, "mission.csv")
+    if not os.path.exists(path):
+        return None
+    with open(path) as f:
+        rows = list(csv.DictReader(f))
+    n = len(sc["agents"])
+    with open(os.path.join(folder, "summary.json")) as f:
+        events = (json.load(f).get("mission") or {}).get("events") or []
+    leader = None
+    if rows and rows[0]["leader_x"] != "":
+        leader = np.array([[float(r["leader_x"]), float(r["leader_y"]), float(r["leader_z"])] for r in rows])
+    applied = np.array([int(r["event"]) for r in rows])
+    slots = np.array([[int(r[f"slot_{i}"]) for i in range(n)] for r in rows])
+    base = np.array([a["displacement"] for a in sc["agents"]], dtype=float)
+    disp = np.zeros((len(rows), n, 3))
+    for k in range(len(rows)):
+        formation = base
+        for e in events[: applied[k] + 1]:
+            if e["kind"] == "formation":
+                formation = np.array(e["formation"], dtype=float)
+        disp[k] = formation[slots[k]]
+    return {"leader": leader, "applied": applied, "slots": slots, "disp": disp, "events": events}
+
+
+def mark_events(ax, mission):
+    """Vertical lines at the events' times (with their index)."""
+    if mission is None:
+        return
+    for e in mission["events"]:
+        ax.axvline(e["at"], color="0.5", ls="-.", lw=0.8)
+        ax.text(e["at"], 1.0, f" {e['index']}: {e['kind']}", transform=ax.get_xaxis_transform(), fontsize=6,
+                va="top", ha="left", color="0.35", rotation=90)
+
+
 def colours(n):
     cmap = plt.get_cmap("tab10" if n <= 10 else "turbo")
     return [cmap(i if n <= 10 else i / max(1, n - 1)) for i in range(n)]
@@ -55,12 +98,20 @@ def draw_obstacles(ax, sc, d):
             ax.add_patch(plt.Rectangle(lo[:2], hi[0] - lo[0], hi[1] - lo[1], color="0.3", zorder=3))
 
 
-def paths_xy(folder, sc, t, x):
+def paths_xy(folder, sc, t, x, mission=None):
     n = x.shape[1]
     d = sc["controller"]["collision"]["safety_distance"]
     col = colours(n)
     fig, ax = plt.subplots(figsize=(7, 6.5))
     draw_obstacles(ax, sc, d)
+    if mission is not None and mission["leader"] is not None:
+        lead = mission["leader"]
+        ax.plot(lead[:, 0], lead[:, 1], "k--", lw=1.2, label="leader")
+        for e in mission["events"]:
+            k = min(int(np.searchsorted(t, e["at"] - 1e-9)), len(t) - 1)
+            ax.plot(lead[k, 0], lead[k, 1], "kD", ms=5)
+            ax.annotate(f"{e['index']}: {e['kind']} @ {e['at']:g} s", lead[k, :2], fontsize=7, xytext=(4, 4),
+                        textcoords="offset points")
     for i in range(n):
         ax.plot(x[:, i, 0], x[:, i, 1], color=col[i], lw=1.5, label=f"quadcopter {i}")
         ax.plot(x[0, i, 0], x[0, i, 1], "o", color=col[i], ms=7)
@@ -120,7 +171,7 @@ def clearance(o, p, planar):
     return np.linalg.norm(dd, axis=1)
 
 
-def distances(folder, sc, t, x):
+def distances(folder, sc, t, x, mission=None):
     n = x.shape[1]
     c = sc["controller"]
     d, e = c["collision"]["safety_distance"], c["connectivity"]["max_distance"]
@@ -142,6 +193,7 @@ def distances(folder, sc, t, x):
     ax.axhline(d, color="r", ls="--", lw=1.2, label=f"D = {d:g} m")
     if c["connectivity"]["constraints"] != "none":
         ax.axhline(e, color="b", ls="--", lw=1.2, label=f"E = {e:g} m")
+    mark_events(ax, mission)
     ax.set_ylabel("distance [m]" + (" (x-y plane)" if planar else ""))
     ax.set_title(f"{sc['name']}: distances between quadcopters (solid: neighbours)", fontsize=9)
     ax.grid(alpha=0.3)
@@ -162,7 +214,7 @@ def distances(folder, sc, t, x):
     plt.close(fig)
 
 
-def controls(folder, sc, t, u):
+def controls(folder, sc, t, u, mission=None):
     n = u.shape[1]
     col = colours(n)
     lim = sc["controller"]["velocity_limit"]
@@ -172,6 +224,7 @@ def controls(folder, sc, t, u):
             axes[a].step(t, u[:, i, a], where="post", color=col[i], lw=1, label=f"quadcopter {i}" if a == 0 else None)
         for v in lim:
             axes[a].axhline(v, color="0.4", ls="--", lw=0.8)
+        mark_events(axes[a], mission)
         axes[a].set_ylabel(f"${name}$ [m/s]")
         axes[a].grid(alpha=0.3)
     axes[0].set_title(f"{sc['name']}: commands (dashed: velocity limits)", fontsize=9)
@@ -182,12 +235,15 @@ def controls(folder, sc, t, u):
     plt.close(fig)
 
 
-def consensus(folder, sc, t, x):
+def consensus(folder, sc, t, x, mission=None):
     n = x.shape[1]
     col = colours(n)
     dsp = np.array([a["displacement"] for a in sc["agents"]])
-    z = x - dsp[None, :, :]  # Eq. 2
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.5))
+    if mission is not None and len(mission["disp"]) == len(t):
+        z = x - mission["disp"]  # Eq. 2 with the slot each quadcopter holds
+    else:
+        z = x - dsp[None, :, :]  # Eq. 2
+    fig, axes = plt.subplots(1, 3 if mission is not None else 2, figsize=(16 if mission is not None else 11, 4.5))
     for i in range(n):
         axes[0].plot(z[:, i, 0], z[:, i, 1], color=col[i], label=f"z_{i}")
         axes[0].plot(z[0, i, 0], z[0, i, 1], "o", color=col[i])
@@ -199,21 +255,66 @@ def consensus(folder, sc, t, x):
     axes[0].grid(alpha=0.3)
     axes[0].legend(fontsize=7)
     err = np.zeros(len(t))
-    for i in range(n):
-        for j in range(i + 1, n):
-            err = np.maximum(err, np.linalg.norm(z[:, i] - z[:, j], axis=1))
+    lead = mission["leader"] if mission is not None else None
+    controlled = [i for i, a in enumerate(sc["agents"]) if a.get("controlled", True)]
+    if lead is not None:  # every controlled quadcopter against leader + its slot
+        for i in controlled:
+            err = np.maximum(err, np.linalg.norm(z[:, i] - lead, axis=1))
+    else:
+        for i in range(n):
+            for j in range(i + 1, n):
+                err = np.maximum(err, np.linalg.norm(z[:, i] - z[:, j], axis=1))
     axes[1].semilogy(t, np.maximum(err, 1e-6), color="k")
+    mark_events(axes[1], mission)
     tol = (sc.get("success") or {}).get("formation_tolerance", 0.05)
     axes[1].axhline(tol, color="g", ls="--", label=f"tolerance {tol:g} m")
     axes[1].set_xlabel("t [s]")
-    axes[1].set_ylabel("max |z_i - z_j| [m]")
-    axes[1].set_title("formation error (consensus of the virtual agents)", fontsize=9)
+    axes[1].set_ylabel("max |z_i - L| [m]" if lead is not None else "max |z_i - z_j| [m]")
+    axes[1].set_title("formation error (against the leader)" if lead is not None
+                      else "formation error (consensus of the virtual agents)", fontsize=9)
     axes[1].grid(alpha=0.3, which="both")
     axes[1].legend(fontsize=8)
+    if mission is not None:
+        for i in range(n):
+            axes[2].step(t, mission["slots"][:, i] + 0.06 * (i - n / 2) / max(n, 1), where="post", color=col[i], label=f"quadcopter {i}")
+        mark_events(axes[2], mission)
+        axes[2].set_xlabel("t [s]")
+        axes[2].set_ylabel("slot")
+        axes[2].set_yticks(range(n))
+        axes[2].set_title("slots held (assign: optimal reassigns them)", fontsize=9)
+        axes[2].grid(alpha=0.3)
+        axes[2].legend(fontsize=7)
     fig.suptitle(sc["name"], fontsize=10)
     fig.tight_layout()
     fig.savefig(os.path.join(folder, "consensus.png"), dpi=120)
     plt.close(fig)
+
+
+def mission_plot(folder, sc, t, x, mission):
+    """The formation's reference point (mean over controlled quadcopters of x_i - d_i) against the leader."""
+    lead = mission["leader"]
+    if lead is None or len(lead) != len(t):
+        return False
+    controlled = [i for i, a in enumerate(sc["agents"]) if a.get("controlled", True)]
+    ref = np.mean((x - mission["disp"])[:, controlled], axis=1)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    axes[0].plot(lead[:, 0], lead[:, 1], "k--", lw=1.2, label="leader")
+    axes[0].plot(ref[:, 0], ref[:, 1], color="tab:red", lw=1.2, label="formation's reference point")
+    axes[0].set_aspect("equal", adjustable="datalim")
+    axes[0].set_xlabel("x [m]")
+    axes[0].set_ylabel("y [m]")
+    axes[0].grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    axes[1].plot(t, np.linalg.norm(ref - lead, axis=1), color="tab:red")
+    mark_events(axes[1], mission)
+    axes[1].set_xlabel("t [s]")
+    axes[1].set_ylabel("|reference point - leader| [m]")
+    axes[1].grid(alpha=0.3)
+    fig.suptitle(f"{sc['name']}: tracking the leader", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(os.path.join(folder, "mission.png"), dpi=120)
+    plt.close(fig)
+    return True
 
 
 def main():
@@ -222,12 +323,14 @@ def main():
         return 2
     folder = sys.argv[1]
     sc, t, x, u = load(folder)
-    paths_xy(folder, sc, t, x)
+    mission = load_mission(folder, sc, t)
+    paths_xy(folder, sc, t, x, mission)
     paths_3d(folder, sc, t, x)
-    distances(folder, sc, t, x)
-    controls(folder, sc, t, u)
-    consensus(folder, sc, t, x)
-    print(f"plot: {folder}/{{paths_xy,paths_3d,distances,controls,consensus}}.png")
+    distances(folder, sc, t, x, mission)
+    controls(folder, sc, t, u, mission)
+    consensus(folder, sc, t, x, mission)
+    extra = ",mission" if mission is not None and mission_plot(folder, sc, t, x, mission) else ""
+    print(f"plot: {folder}/{{paths_xy,paths_3d,distances,controls,consensus{extra}}}.png")
     return 0
 
 

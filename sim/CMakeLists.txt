@@ -2,7 +2,7 @@
 # and, when the build has MuJoCo, dyn/ (the rigid-body plant and the renderer); used by net/, apps/, bench/.
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
-add_library(fmpc_sim src/yaml_read.cpp src/scenario.cpp src/scenario_keys.cpp src/scenario_read.cpp src/scenario_write.cpp src/plant.cpp src/trajectory.cpp src/agents.cpp src/simulator.cpp src/metrics.cpp src/paths.cpp src/experiment.cpp src/swarm.cpp src/qp_dump.cpp src/predicted.cpp)
+add_library(fmpc_sim src/yaml_read.cpp src/scenario.cpp src/scenario_keys.cpp src/scenario_read.cpp src/scenario_write.cpp src/plant.cpp src/trajectory.cpp src/agents.cpp src/mission.cpp src/simulator.cpp src/metrics.cpp src/paths.cpp src/experiment.cpp src/swarm.cpp src/qp_dump.cpp src/predicted.cpp)
 target_compile_definitions(fmpc_sim PRIVATE FMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 add_library(fmpc::sim ALIAS fmpc_sim)
 target_include_directories(fmpc_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

@@ -8,6 +8,7 @@
 #include <fmpc/net/convert.hpp>
 #include <fmpc/net/dds.hpp>
 #include <fmpc/net/inbox.hpp>
+#include <fmpc/net/mission_command.hpp>
 #include <fmpc/net/runtime.hpp>
 #include <fmpc/net/security.hpp>
 #include <fmpc/net/stats.hpp>
@@ -83,9 +84,10 @@ struct LinkEvent {
 class Agent {
  public:
   Agent(const sim::Scenario& sc, int id, const RuntimeOptions& opt)
-      : sc_(sc), id_(id), opt_(opt), n_(sc.size()), dt_(sc.dt) {
+      : sc_(sc), id_(id), opt_(opt), n_(sc.size()), dt_(sc.dt), mission_(sc) {
     const auto nb = sc.neighbours(id);
-    controller_ = std::make_unique<Controller>(sc.controller, sim::formation_data(sc, id, sim::scenario_references(sc)));
+    controller_ = std::make_unique<Controller>(sc.controller, sim::formation_data(sc, id, sim::scenario_references(sc, mission_)));
+    leader_path_.assign(static_cast<size_t>(sc.controller.prediction_horizon) + 1, Eigen::Vector3d::Zero());
     const MessageBounds bounds = bounds_of(sc, opt);
     validator_ = std::make_unique<MessageValidator>(id, n_, nb, opt.future_tolerance, bounds, opt.quarantine);
     pose_validator_ = std::make_unique<PoseValidator>(n_, sc.dt, opt.future_tolerance, bounds, opt.quarantine);
@@ -114,6 +116,9 @@ class Agent {
     }
     state_writer_ = Writer<AgentStateMsg>(participant, state_topic(id), kStateQos);
     cmd_writer_ = Writer<VelocityCommandMsg>(participant, cmd_topic(id), kCmdQos);
+    // Live mission commands (issue 14), judged like every message.
+    mission_commands_ = std::make_unique<MissionFollower>(participant, sc, bounds, opt.quarantine);
+    node_->waitset().attach(mission_commands_->condition());
 
     // Buffers of the step, sized once.
     inbox_.reserve(nb.size());
@@ -218,6 +223,27 @@ class Agent {
         if (s.inbox.insert(scratch_, release)) ++queue_overflow_;  // full: the oldest went
       });
     }
+    take_mission_commands();
+  }
+
+  //! Mission commands (issue 14): the accepted ones join the mission; with the predefined
+  //! reference (Eq. 33 extended) a new leader path changes it, recomputed for the whole swarm as
+  //! every quadcopter does (the same numbers everywhere). Allocates only when one is accepted.
+  void take_mission_commands() {
+    const MissionFollower::Taken got = mission_commands_->take(mission_, [&](dds_time_t source) { return at_once(source); });
+    if (got.path_changed && sc_.controller.reference == ReferenceKind::kPredefined)
+      controller_->set_predefined_reference(sim::scenario_references(sc_, mission_)[id_]);
+  }
+
+  //! [s] when a command "at once" applies: realtime, the first control step at or after its
+  //! source timestamp on the swarm's clock (the same for every receiver); lockstep, this agent's
+  //! next step.
+  double at_once(dds_time_t source) const {
+    if (opt_.mode == TimingMode::kRealtime && epoch_ns_ != 0) {
+      const double t = static_cast<double>(source - epoch_ns_) * 1e-9 * opt_.speed;
+      return std::max(0.0, std::ceil(t / dt_ - 1e-9) * dt_);
+    }
+    return std::isfinite(last_stepped_) ? last_stepped_ + dt_ : 0.0;
   }
 
   //! One pose sample of quadcopter j: judged (validate.hpp; in realtime also against this
@@ -518,12 +544,17 @@ class Agent {
     sensed_.resize(nearest.size());
     for (size_t q = 0; q < nearest.size(); ++q) sensed_[q] = SensedAgent{nearest[q].id, from_dds(pose_[nearest[q].id].position)};
 
+    // The mission (issue 14): its events due by t (a formation change: new displacements) and
+    // the leader along the horizon.
+    if (mission_.advance(t)) sim::apply_formation(*controller_, mission_, neighbour_d_);
+
     StepInput in;
     in.time = t;
     in.position = xi;
     in.messages = inbox_;
     in.sensed = sensed_;
     in.obstacles = obstacles_;
+    in.leader = sim::leader_input(mission_, id_, t, dt_, leader_path_);
     const StepOutput& out = controller_->step(in);
     Eigen::Vector3d u = out.command;
     std::uint8_t status = static_cast<std::uint8_t>(out.status);
@@ -560,6 +591,12 @@ class Agent {
     }
     if (cmd_writer_.write(c)) ++sent_cmds_;
     ++steps_;
+    // How long each command "at once" took to take effect: from its source timestamp to this
+    // command, the first computed with it.
+    mission_commands_->effective(t, dds_time(), [&](double ms) {
+      effect_.record(ms * 1e3);
+      if (n_effects_ < kMaxMissEvents) effects_ms_[n_effects_++] = ms;
+    });
   }
 
   void write_stats() const {
@@ -627,6 +664,18 @@ class Agent {
       ev.push_back({{"neighbour", e.neighbour}, {"lost_at", e.lost_at},
                     {"back_at", e.back_at < 0 ? nlohmann::json(nullptr) : nlohmann::json(e.back_at)}});
     j["lost_links"] = ev;
+    {  // issue 14: the mission commands this agent judged, and how fast the at-once ones took effect
+      const auto& mc = mission_commands_->counters();
+      nlohmann::json why = nlohmann::json::object();
+      for (int v = 1; v < kVerdictCount; ++v)
+        if (mc.by_verdict[v] > 0) why[to_string(static_cast<Verdict>(v))] = mc.by_verdict[v];
+      nlohmann::json effect_ms = nlohmann::json::array();
+      for (int q = 0; q < n_effects_; ++q) effect_ms.push_back(effects_ms_[q]);
+      j["mission_commands"] = {{"accepted", mc.accepted()}, {"dropped_invalid", mc.invalid()}, {"invalid_by_reason", why},
+                               {"writers_quarantined", mission_commands_->quarantine().added()},
+                               {"events_applied", mission_.applied()}, {"effect_ms", effect_ms},
+                               {"effect_ms_max", effect_.count() > 0 ? nlohmann::json(effect_.max() * 1e-3) : nlohmann::json(nullptr)}};
+    }
     j["cpu_s"] = process_cpu_seconds();
     j["exit_reason"] = detail::stop_requested() ? "stop_requested"
                        : pose_ended_            ? "pose_ended"
@@ -643,6 +692,9 @@ class Agent {
   const RuntimeOptions opt_;
   const int n_;
   const double dt_;
+  sim::Mission mission_;                    //!< issue 14: the scenario's, plus accepted commands
+  std::vector<Eigen::Vector3d> leader_path_;  //!< (Hp + 1) the leader along the horizon
+  std::vector<Eigen::Vector3d> neighbour_d_;  //!< scratch of apply_formation
   std::unique_ptr<Controller> controller_;
   std::unique_ptr<MessageValidator> validator_;
   std::unique_ptr<PoseValidator> pose_validator_;
@@ -691,6 +743,10 @@ class Agent {
   LatencyHistogram pose_wait_;    //!< [us] realtime: how long such a late pose was awaited
   LatencyHistogram pose_delay_;   //!< [us] realtime: own pose taken after the world's tick (mocap clock)
   std::vector<LinkEvent> events_;
+  std::unique_ptr<MissionFollower> mission_commands_;  //!< after node_: its reader is the participant's
+  LatencyHistogram effect_;                            //!< [us] at-once mission commands: source time to effect
+  std::array<double, kMaxMissEvents> effects_ms_{};
+  int n_effects_ = 0;
 };
 
 }  // namespace

@@ -78,6 +78,25 @@ MessageBounds bounds_of(const sim::Scenario& sc, const RuntimeOptions& o) {
       b.hi = b.hi.cwiseMax(settle);
     }
   }
+  if (sc.mission.enabled) {
+    // Issue 14: and every place the mission takes the formation, each leader point (its start,
+    // the goals, the waypoints) with each displacement of any formation it has (a live command
+    // stays inside: mission_command.hpp).
+    std::vector<Eigen::Vector3d> points, displacements;
+    if (sc.mission.has_leader) points.push_back(sc.mission.leader.position);
+    else  // without a leader the formations settle about the virtual agents' start
+      for (const auto& a : sc.agents) points.push_back(a.position - a.displacement);
+    for (const auto& a : sc.agents) displacements.push_back(a.displacement);
+    for (const auto& e : sc.mission.events) {
+      points.insert(points.end(), e.points.begin(), e.points.end());
+      displacements.insert(displacements.end(), e.formation.begin(), e.formation.end());
+    }
+    for (const auto& p : points)
+      for (const auto& d : displacements) {
+        b.lo = b.lo.cwiseMin(p + d);
+        b.hi = b.hi.cwiseMax(p + d);
+      }
+  }
   b.lo.array() -= o.envelope_margin;
   b.hi.array() += o.envelope_margin;
   if (const auto& w = sc.controller.workspace; w.enabled) {  // the controller keeps them inside it

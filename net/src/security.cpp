@@ -131,18 +131,19 @@ std::vector<Grant> swarm_grants(int agents, const std::vector<int>& uncontrolled
   const std::string all_states = std::string(kTopicPrefix) + "*/state";
   const std::string all_poses = std::string(kTopicPrefix) + "*/pose";
   const std::string all_cmds = std::string(kTopicPrefix) + "*/cmd";
+  const std::string mission = "rt/fmpc/mission";  // issue 14: the commander's live mission commands
   std::vector<Grant> g;
   for (int i = 0; i < agents; ++i) {
     if (anchor[static_cast<size_t>(i)]) continue;  // no process of its own
-    g.push_back({agent_enclave(i), {topic(i, "state"), topic(i, "cmd")}, {all_states, all_poses}});
+    g.push_back({agent_enclave(i), {topic(i, "state"), topic(i, "cmd")}, {all_states, all_poses, mission}});
   }
-  Grant world{kWorldEnclave, {all_poses}, {all_cmds}};
+  Grant world{kWorldEnclave, {all_poses}, {all_cmds, mission}};
   for (int j = 0; j < agents; ++j)
     if (anchor[static_cast<size_t>(j)]) world.publish.push_back(topic(j, "state"));
   g.push_back(world);
   g.push_back({kLauncherEnclave, {}, {all_poses}});
   g.push_back({kCommanderEnclave,
-               {"ros_discovery_info", "rt/rosout", "rt/parameter_events"},
+               {mission, "ros_discovery_info", "rt/rosout", "rt/parameter_events"},
                {"rt/fmpc/*", "ros_discovery_info", "rt/parameter_events"}});
   return g;
 }

@@ -23,6 +23,7 @@ const char* to_string(Verdict v) {
     case Verdict::kJump: return "jump";
     case Verdict::kStampWindow: return "stamp_window";
     case Verdict::kQuarantined: return "quarantined";
+    case Verdict::kMalformed: return "malformed";
   }
   return "?";
 }

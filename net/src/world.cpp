@@ -7,6 +7,7 @@
 
 #include <fmpc/net/convert.hpp>
 #include <fmpc/net/dds.hpp>
+#include <fmpc/net/mission_command.hpp>
 #include <fmpc/net/runtime.hpp>
 #include <fmpc/net/security.hpp>
 #include <fmpc/net/stats.hpp>
@@ -34,7 +35,7 @@ namespace {
 
 class World {
  public:
-  World(const sim::Scenario& sc, const RuntimeOptions& opt) : sc_(sc), opt_(opt), n_(sc.size()), dt_(sc.dt) {
+  World(const sim::Scenario& sc, const RuntimeOptions& opt) : sc_(sc), opt_(opt), n_(sc.size()), dt_(sc.dt), mission_(sc) {
     plant_ = sim::make_plant(sc_);
     bounds_ = bounds_of(sc_, opt_);
     noise_.seed(sc_.seed * 0x2545F4914F6CDD1DULL + 17);
@@ -60,6 +61,11 @@ class World {
     solve_us_.assign(n_, 0.0f);
     traj_.agents = n_;
     traj_.reserve(n_, sc_.steps() + 2);
+    // Issue 14: the mission as the agents follow it (the scenario's and the live commands), for
+    // mission.csv and the per-event results.
+    mission_commands_ = std::make_unique<MissionFollower>(participant, sc_, bounds_, opt_.quarantine);
+    node_->waitset().attach(mission_commands_->condition());
+    traj_.mission.reserve(n_, sc_.steps() + 2);
     // The anchors' states "of step -1" (stamped -T: what a neighbour has heard from them when it
     // computes step 0), so that at step 0 an agent sees an anchor's zero plan as in-process
     // (sim/simulator.cpp: uncontrolled quadcopters always share one), not a position without a
@@ -104,6 +110,12 @@ class World {
         have_cmd_[i] = true;
       });
     }
+    mission_commands_->take(mission_, [&](dds_time_t source) {
+      // At once: realtime, the first step at or after its source time (as every agent computes
+      // it); lockstep, the next step.
+      if (epoch_ != 0) return std::max(0.0, std::ceil(static_cast<double>(source - epoch_) * 1e-9 * opt_.speed / dt_ - 1e-9) * dt_);
+      return static_cast<double>(step_ + 1) * dt_;
+    });
   }
 
   //! A command for vehicle i is physically possible (validate.hpp): its topic's id, finite,
@@ -230,6 +242,9 @@ class World {
 
   void record(long k) {
     traj_.append(static_cast<int>(k), static_cast<double>(k) * dt_, plant_->positions(), u_, status_, solve_us_);
+    step_ = k;
+    mission_.advance(static_cast<double>(k) * dt_);  // the mission in force at step k, as the agents had it
+    mission_.record(static_cast<double>(k) * dt_, traj_.mission);  // kept only if there is a mission by the end
     // predicted.f32 for the replay: the plan of each command that answers step k, from x(k).
     const auto x = plant_->positions();
     for (int i = 0; i < n_ && predicted_; ++i)
@@ -240,7 +255,11 @@ class World {
   }
 
   //! The simulator's stop rule (sim/agents.hpp): converged and settled, when asked for.
-  bool settled() { return settle_.update(sc_, plant_->positions(), u_); }
+  bool settled() {
+    if (!mission_.enabled()) return settle_.update(sc_, plant_->positions(), u_);
+    const double t = static_cast<double>(step_) * dt_;
+    return settle_.update(sc_, sim::mission_formation_error(sc_, mission_, t, plant_->positions()), u_, sim::mission_done(mission_, t));
+  }
 
   bool answered(long k) const {
     for (int i = 0; i < n_; ++i) {
@@ -314,6 +333,8 @@ class World {
     if (opt_.out.empty()) return;
     std::filesystem::create_directories(opt_.out);
     if (traj_.records() > 0) {
+      if (mission_.enabled()) traj_.mission.events = mission_.events();
+      else traj_.mission = sim::MissionTrack{};  // no mission, none of its outputs: as before issue 14
       const sim::Summary summary = sim::summarize(sc_, traj_);
       sim::write_run(opt_.out, sc_, traj_, summary);
       // The positions to the last bit (trajectory.csv rounds to 1e-6 m), for comparisons.
@@ -349,6 +370,14 @@ class World {
     j["last_pose_stamp"] = last_pose_stamp_;
     j["unanswered_vehicle_ticks"] = unanswered_;
     j["plan_followed_vehicle_ticks"] = plan_followed_;
+    {  // issue 14: the mission commands the world judged (it follows them for its records)
+      const auto& mc = mission_commands_->counters();
+      nlohmann::json why = nlohmann::json::object();
+      for (int v = 1; v < kVerdictCount; ++v)
+        if (mc.by_verdict[v] > 0) why[to_string(static_cast<Verdict>(v))] = mc.by_verdict[v];
+      j["mission_commands"] = {{"accepted", mc.accepted()}, {"dropped_invalid", mc.invalid()}, {"invalid_by_reason", why},
+                               {"events_applied", mission_.applied()}};
+    }
     j["cpu_s"] = process_cpu_seconds();
     sim::write_file_atomic(opt_.out + "/world.json", j.dump(2) + "\n");
   }
@@ -357,6 +386,8 @@ class World {
   const RuntimeOptions opt_;
   const int n_;
   const double dt_;
+  sim::Mission mission_;  //!< issue 14
+  long step_ = -1;        //!< the step last recorded
   std::unique_ptr<sim::Plant> plant_;
   std::mt19937_64 noise_;
   std::normal_distribution<double> gauss_{0.0, 1.0};
@@ -385,6 +416,7 @@ class World {
   MessageBounds bounds_;
   ValidationCounters cmd_verdicts_;  //!< the commands' verdicts
   Quarantine quarantine_;            //!< command writers ignored for a while
+  std::unique_ptr<MissionFollower> mission_commands_;  //!< after node_ (its reader is the participant's)
 };
 
 }  // namespace

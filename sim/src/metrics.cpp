@@ -55,9 +55,26 @@ Summary summarize(const Scenario& sc, const Trajectory& tr) {
   double max_edge = 0.0;
   int last_unconverged = -1;
   std::vector<char> colliding(n);
+  // Issue 14: with a mission, the formation error is the mission's (displacements in force, the
+  // leader), and each record's safety figures are kept for the events' windows.
+  const MissionTrack& mt = tr.mission;
+  const bool mission = mt.records() == records && records > 0;
+  struct RecordSafety {
+    double min_agent = std::numeric_limits<double>::infinity(), max_edge = 0.0, error = 0.0;
+    int collisions = 0, violations = 0;
+  };
+  std::vector<RecordSafety> per_record(mission ? records : 0);
   for (int r = 0; r < records; ++r) {
     const std::span<const Eigen::Vector3d> x(&tr.x(r, 0), static_cast<size_t>(n));
-    const double err = formation_error(x, sc.agents);
+    const double err = mission ? formation_error(x, std::span<const Eigen::Vector3d>(&mt.displacement[static_cast<size_t>(r) * n], n),
+                                                 sc.agents, mt.has_leader ? &mt.leader[r] : nullptr)
+                               : formation_error(x, sc.agents);
+    const double min_before = min_agent, edge_before = max_edge;
+    const int collisions_before = s.collisions, violations_before = s.connectivity_violations;
+    if (mission) {  // this record's own extremes: start from nothing
+      min_agent = std::numeric_limits<double>::infinity();
+      max_edge = 0.0;
+    }
     if (err > sc.success.formation_tolerance) last_unconverged = r;
     if (r == records - 1) s.final_formation_error = err;
     std::fill(colliding.begin(), colliding.end(), 0);
@@ -79,12 +96,71 @@ Summary summarize(const Scenario& sc, const Trajectory& tr) {
       max_edge = std::max(max_edge, d);
       if (connectivity_on && d > E + kSlack) ++s.connectivity_violations;
     }
+    if (mission) {
+      per_record[r] = {min_agent, max_edge, err, s.collisions - collisions_before, s.connectivity_violations - violations_before};
+      min_agent = std::min(min_agent, min_before);
+      max_edge = std::max(max_edge, edge_before);
+    }
   }
   if (last_unconverged < records - 1) s.converged_step = tr.step[last_unconverged + 1];
   if (n > 1) s.min_agent_distance = min_agent;
   if (!sc.obstacles.empty()) s.min_obstacle_clearance = min_obstacle;
   if (!edges.empty()) s.max_edge_distance = max_edge;
   s.success = s.converged_step.has_value() && s.collisions == 0 && s.connectivity_violations == 0;
+  if (mission) {
+    Summary::MissionResult m;
+    const int events = static_cast<int>(mt.events.size());
+    for (int e = 0; e < events; ++e) {
+      const MissionEvent& ev = mt.events[e];
+      Summary::Event out;
+      out.index = e;
+      out.at = ev.at;
+      out.kind = ev.kind == MissionEvent::Kind::kGoal ? "goal" : ev.kind == MissionEvent::Kind::kWaypoints ? "waypoints" : "formation";
+      out.points = ev.kind == MissionEvent::Kind::kFormation ? ev.formation : ev.points;
+      out.assign = ev.kind != MissionEvent::Kind::kFormation ? "" : ev.assign == MissionEvent::Assign::kOptimal ? "optimal" : "keep";
+      const double end = e + 1 < events ? mt.events[e + 1].at : std::numeric_limits<double>::infinity();
+      const bool path = ev.kind != MissionEvent::Kind::kFormation;
+      for (int r = 0; r < records; ++r) {
+        const double t = tr.time[r];
+        if (t < ev.at - 1e-9) continue;
+        if (t < end - 1e-9) {  // the event's window
+          const RecordSafety& q = per_record[r];
+          if (n > 1) out.min_agent_distance = std::min(out.min_agent_distance.value_or(q.min_agent), q.min_agent);
+          if (!edges.empty()) out.max_edge_distance = std::max(out.max_edge_distance.value_or(q.max_edge), q.max_edge);
+          out.collisions += q.collisions;
+          out.connectivity_violations += q.violations;
+        }
+        const bool in_force = path ? mt.path_event[r] == e && mt.arrived[r] : mt.formation_event[r] == e;
+        if (!out.reached_at && in_force && per_record[r].error <= sc.success.formation_tolerance) out.reached_at = t;
+      }
+      m.events.push_back(out);
+    }
+    if (mt.has_leader) {
+      double sum_all = 0.0, sum_steady = 0.0;
+      for (int r = 0; r < records; ++r) {
+        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+        int count = 0;
+        for (int i = 0; i < n; ++i)
+          if (sc.agents[i].controlled) {
+            mean += tr.x(r, i) - mt.displacement[static_cast<size_t>(r) * n + i];
+            ++count;
+          }
+        if (count == 0) break;
+        const double err = (mean / count - mt.leader[r]).norm();
+        ++m.reference_point.records;
+        sum_all += err * err;
+        m.reference_point.max = std::max(m.reference_point.max, err);
+        if (mt.segment_time[r] >= kSteadyTime) {
+          ++m.steady_tracking.records;
+          sum_steady += err * err;
+          m.steady_tracking.max = std::max(m.steady_tracking.max, err);
+        }
+      }
+      if (m.reference_point.records > 0) m.reference_point.rms = std::sqrt(sum_all / m.reference_point.records);
+      if (m.steady_tracking.records > 0) m.steady_tracking.rms = std::sqrt(sum_steady / m.steady_tracking.records);
+    }
+    s.mission = std::move(m);
+  }
 
   std::vector<float> times;
   times.reserve(static_cast<size_t>(records) * n);
@@ -178,6 +254,32 @@ std::string summary_json(const Summary& s, const Scenario& sc) {
   j["safety_distance"] = sc.controller.collision.safety_distance;
   j["max_distance"] = sc.controller.connectivity.max_distance;
   j["formation_tolerance"] = sc.success.formation_tolerance;
+  if (s.mission) {  // issue 14: only with a mission (every other summary.json unchanged)
+    ordered_json events = ordered_json::array();
+    auto points = [](const std::vector<Eigen::Vector3d>& list) {
+      ordered_json a = ordered_json::array();
+      for (const auto& p : list) a.push_back({p.x(), p.y(), p.z()});
+      return a;
+    };
+    for (const auto& e : s.mission->events)
+      events.push_back({{"index", e.index},
+                        {"at", e.at},
+                        {"kind", e.kind},
+                        {e.kind == "formation" ? "formation" : "points", points(e.points)},
+                        {"assign", e.assign.empty() ? ordered_json(nullptr) : ordered_json(e.assign)},
+                        {"reached_at", opt(e.reached_at)},
+                        {"min_agent_distance", opt(e.min_agent_distance)},
+                        {"max_edge_distance", opt(e.max_edge_distance)},
+                        {"collisions", e.collisions},
+                        {"connectivity_violations", e.connectivity_violations}});
+    auto error = [](const Summary::MissionResult::Error& e) {
+      return ordered_json{{"records", e.records}, {"rms", e.rms}, {"max", e.max}};
+    };
+    j["mission"] = {{"events", events},
+                    {"reference_point_error", error(s.mission->reference_point)},
+                    {"steady_tracking_error", error(s.mission->steady_tracking)},
+                    {"steady_after", kSteadyTime}};
+  }
   return j.dump(2) + "\n";
 }
 
@@ -192,10 +294,36 @@ void write_file_atomic(const std::string& path, const std::string& text) {
   std::filesystem::rename(tmp, path);
 }
 
+std::string mission_csv(const Trajectory& tr) {
+  const MissionTrack& mt = tr.mission;
+  if (mt.records() == 0 || mt.records() != tr.records()) return "";
+  std::string out = "step,t,leader_x,leader_y,leader_z,event";
+  for (int i = 0; i < tr.agents; ++i) out += ",slot_" + std::to_string(i);
+  out += '\n';
+  char buf[64];
+  for (int r = 0; r < mt.records(); ++r) {
+    std::snprintf(buf, sizeof buf, "%d,%.4f", tr.step[r], tr.time[r]);
+    out += buf;
+    for (int a = 0; a < 3; ++a) {
+      out += ',';
+      if (mt.has_leader) {
+        const double v = std::abs(mt.leader[r][a]) < 5e-7 ? 0.0 : mt.leader[r][a];  // no "-0.000000"
+        std::snprintf(buf, sizeof buf, "%.6f", v);
+        out += buf;
+      }
+    }
+    out += ',' + std::to_string(mt.applied[r] - 1);
+    for (int i = 0; i < tr.agents; ++i) out += ',' + std::to_string(mt.slot[static_cast<size_t>(r) * tr.agents + i]);
+    out += '\n';
+  }
+  return out;
+}
+
 void write_run(const std::string& dir, const Scenario& sc, const Trajectory& tr, const Summary& s) {
   std::filesystem::create_directories(dir);
   write_file_atomic(dir + "/scenario.yaml", write_scenario(sc));
   write_file_atomic(dir + "/trajectory.csv", trajectory_csv(tr));
+  if (const std::string m = mission_csv(tr); !m.empty()) write_file_atomic(dir + "/mission.csv", m);
   write_file_atomic(dir + "/summary.json", summary_json(s, sc));
 }
 

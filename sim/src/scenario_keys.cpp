@@ -18,6 +18,9 @@ namespace F = fields;
 
 constexpr std::string_view kModels[] = {"kinematic", "mujoco"};
 constexpr std::string_view kObstacleTypes[] = {"sphere", "cylinder", "box"};  // Obstacle::Type order
+constexpr std::string_view kAssignRules[] = {"keep", "optimal"};              // MissionEvent::Assign order
+
+bool has_leader(const Scenario& s) { return s.mission.has_leader; }
 
 #define FMPC_KEY(m) .key = #m, .member = #m
 #define FMPC_REF(T, m) .ref = [](T & s) { return fields::ref(s.m); }
@@ -76,6 +79,48 @@ const Field<Scenario> kScenarioFields[] = {
                      "with `FMPC_WITH_MUJOCO`; otherwise \"not available in this build\")",
               .flags = F::kRequired | F::kExtra, .choices = kModels},
      .ref = [](Scenario& s) -> F::Ref { return &s.dynamics.model; }},
+    // Issue 14: a virtual leader and events (docs/scenario.md, "mission"). Absent: nothing changes.
+    {.info = {FMPC_KEY(mission), .kind = Kind::kMapping,
+              .doc = "a virtual leader and events in time: goals, waypoints, formation changes (below); absent: none",
+              .flags = F::kBlock, .default_text = "none"}},
+    {.info = {FMPC_KEY(mission.leader), .kind = Kind::kMapping,
+              .doc = "a virtual leader: where the formation's reference point should be; absent: none (the "
+                     "formation forms where consensus puts it)",
+              .flags = F::kBlock, .default_text = "none"}},
+    {.info = {FMPC_KEY(mission.leader.position), .kind = Kind::kVector, .unit = "m", .doc = "the leader's start",
+              .default_text = "mean of (agent position - displacement)"},
+     FMPC_REF(Scenario, mission.leader.position), .active = has_leader},
+    {.info = {FMPC_KEY(mission.leader.speed), .kind = Kind::kNumber, .unit = "m/s", .doc = "its speed along goals and waypoints",
+              .range = F::kPositive},
+     FMPC_REF(Scenario, mission.leader.speed), .active = has_leader},
+    {.info = {.key = "mission.leader.informed", .member = "mission.leader.informed", .kind = Kind::kShape,
+              .doc = "who hears the leader: `all` or a list of quadcopter ids; the others follow it through the graph",
+              .default_text = "all"}},
+    {.info = {FMPC_KEY(mission.leader.gain), .kind = Kind::kNumber,
+              .doc = "g: weight of the leader term in an informed quadcopter's consensus (Eq. 11 / 33 extended)",
+              .range = F::kPositive},
+     FMPC_REF(Scenario, mission.leader.gain), .active = has_leader},
+    {.info = {FMPC_KEY(mission.events), .kind = Kind::kList,
+              .doc = "in non-decreasing time, each applies from its `at` on (below)", .default_text = "[]"}},
+};
+
+// The keys of one mission event (mission.events[e].<key>): `at` and exactly one of goal,
+// waypoints and formation (read and written by their own code).
+const Field<MissionEvent> kEventFields[] = {
+    {.info = {FMPC_KEY(at), .kind = Kind::kNumber, .unit = "s", .doc = "the event applies from this time on",
+              .flags = F::kRequired, .range = F::kNonNegative},
+     FMPC_REF(MissionEvent, at)},
+    {.info = {.key = "goal", .member = "points", .kind = Kind::kVector, .unit = "m",
+              .doc = "the leader flies straight to this point and holds it"}},
+    {.info = {.key = "waypoints", .member = "points", .kind = Kind::kShape, .unit = "m",
+              .doc = "`[[x, y, z], ...]`: the leader flies along these in order and holds the last"}},
+    {.info = {.key = "formation", .member = "formation", .kind = Kind::kShape, .unit = "m",
+              .doc = "`[[dx, dy, dz], ...]`: new displacements, one per quadcopter (slot s: the s-th), at least D apart"}},
+    {.info = {FMPC_KEY(assign), .kind = Kind::kChoice,
+              .doc = "formation only: `keep` each quadcopter on its slot; `optimal` reassigns slots to minimise the "
+                     "largest travel, ties broken by the total (docs/scenario.md)",
+              .choices = kAssignRules},
+     FMPC_REF(MissionEvent, assign)},
 };
 
 const Field<AgentSpec> kAgentFields[] = {
@@ -211,6 +256,7 @@ const fields::Field<Obstacle>& detail::obstacle_field(std::string_view key) {
 }
 
 std::span<const fields::Field<AgentSpec>> agent_fields() { return kAgentFields; }
+std::span<const fields::Field<MissionEvent>> event_fields() { return kEventFields; }
 std::span<const fields::Field<Obstacle>> obstacle_fields() { return kObstacleFields; }
 std::span<const fields::Relation<Scenario>> scenario_relations() { return kScenarioRelations; }
 
@@ -288,16 +334,20 @@ void item_rows(std::string& out, const std::string& list, const std::string& own
   const S defaults{};
   for (const auto& f : fields)
     out += row(list + "." + std::string(f.info.key), f.info, owner + "::" + std::string(f.info.member),
-               default_of(f.info, f.member(defaults), {}));
+               default_of(f.info, f.ref != nullptr ? f.member(defaults) : F::Ref{}, {}));
 }
 
 }  // namespace
 
-std::vector<std::string> key_table_sections() { return {"scenario", "controller"}; }
+std::vector<std::string> key_table_sections() { return {"scenario", "controller", "mission"}; }
 
 std::string key_table(const std::string& section) {
-  if (section != "scenario" && section != "controller") throw std::invalid_argument("key_table: no section '" + section + "'");
+  if (section != "scenario" && section != "controller" && section != "mission")
+    throw std::invalid_argument("key_table: no section '" + section + "'");
   const bool controller = section == "controller";
+  auto section_of = [](const std::string& path) {
+    return path.starts_with("controller.") ? "controller" : path.starts_with("mission") ? "mission" : "scenario";
+  };
   Scenario robust;
   Scenario paper;
   paper.controller.apply_formulation_defaults(Formulation::kPaper);
@@ -305,7 +355,7 @@ std::string key_table(const std::string& section) {
                                : "| key | values | unit | default | meaning | field |\n";
   out += "|---|---|---|---|---|---|\n";
   for (const ScenarioKey& k : scenario_keys()) {
-    if (k.path.starts_with("controller.") != controller) continue;
+    if (section_of(k.path) != section) continue;
     // Controller keys also show the paper formulation's default (not formulation itself: it selects).
     const bool paper_note = k.controller != nullptr && !k.info->has(F::kFirst);
     std::string def = default_of(*k.info, k.ref(robust), paper_note ? k.ref(paper) : fields::Ref{});
@@ -314,6 +364,7 @@ std::string key_table(const std::string& section) {
     out += row(k.path, *k.info, k.field(), def);
     if (k.path == "agents") item_rows(out, "agents[i]", "AgentSpec", agent_fields());
     if (k.path == "obstacles") item_rows(out, "obstacles[k]", "Obstacle", obstacle_fields());
+    if (k.path == "mission.events") item_rows(out, "mission.events[e]", "MissionEvent", event_fields());
   }
   return out;
 }

@@ -69,6 +69,11 @@ struct Parser {
     if (k.path == "graph") return graph(v);
     if (k.path == "obstacles") return obstacles(v);
     if (k.path == "dynamics") return dynamics(v);
+    if (k.path == "mission") s.mission.enabled = true;
+    if (k.path == "mission.leader") s.mission.has_leader = true;
+    if (k.path == "mission.leader.informed") return informed(v);
+    if (k.path == "mission.events") return events(v);
+    if (v.IsNull() && (k.path == "mission" || k.path == "mission.leader")) return;  // `leader:` with every default
     if (k.info->kind == fields::Kind::kMapping) {
       if (v.IsScalar() && k.info->has(fields::kScalarForm)) return scalar_form(k, v);
       return mapping(v, k.path);
@@ -173,6 +178,74 @@ struct Parser {
     }
   }
 
+  //! mission.leader.informed: `all` or a list of distinct quadcopter ids.
+  void informed(const YAML::Node& n) {
+    const std::string p = "mission.leader.informed";
+    LeaderSpec& l = s.mission.leader;
+    if (n.IsScalar()) {
+      r.choice(n, p, {"all"});
+      l.informed_all = true;
+      return;
+    }
+    if (!n.IsSequence() || n.size() == 0) r.fail(p, "expected `all` or a non-empty list of quadcopter ids, got " + Reader::describe(n));
+    l.informed_all = false;
+    for (size_t k = 0; k < n.size(); ++k) {
+      const std::string at = Reader::index(p, k);
+      if (s.size() == 0) r.fail(at, "no quadcopter to inform (agents is empty)");
+      const int id = index_in_range(n[k], at);
+      if (std::find(l.informed.begin(), l.informed.end(), id) != l.informed.end())
+        r.fail(at, "quadcopter " + std::to_string(id) + " is listed twice");
+      l.informed.push_back(id);
+    }
+  }
+
+  //! A list of [x, y, z] points (waypoints, formation), at least one.
+  std::vector<Eigen::Vector3d> points(const YAML::Node& n, const std::string& p, const char* what) {
+    if (!n.IsSequence() || n.size() == 0) r.fail(p, std::string("expected a non-empty list of ") + what + ", got " + Reader::describe(n));
+    std::vector<Eigen::Vector3d> out;
+    for (size_t k = 0; k < n.size(); ++k) out.push_back(r.vec3(n[k], Reader::index(p, k)));
+    return out;
+  }
+
+  //! mission.events: each `at` and exactly one of goal, waypoints, formation (assign with a formation).
+  void events(const YAML::Node& n) {
+    if (n.IsNull()) return;
+    if (!n.IsSequence()) r.fail("mission.events", "expected a list of events, got " + Reader::describe(n));
+    const auto field = [](std::string_view key) -> const fields::Field<MissionEvent>& {
+      for (const auto& f : event_fields())
+        if (f.info.key == key) return f;
+      throw std::logic_error("no event key " + std::string(key));
+    };
+    for (size_t k = 0; k < n.size(); ++k) {
+      const std::string p = Reader::index("mission.events", k);
+      if (!n[k].IsMap()) r.fail(p, "expected a mapping {at: T, goal | waypoints | formation: ...}, got " + Reader::describe(n[k]));
+      std::vector<std::string> known;
+      for (const auto& f : event_fields()) known.emplace_back(f.info.key);
+      r.keys(n[k], p, known);
+      MissionEvent& e = s.mission.events.emplace_back();
+      const auto& at = field("at");
+      read_value(r, r.required(n[k], p, "at"), p + ".at", at.info, at.ref(e));
+      const int kinds = static_cast<int>(n[k]["goal"].IsDefined()) + static_cast<int>(n[k]["waypoints"].IsDefined()) +
+                        static_cast<int>(n[k]["formation"].IsDefined());
+      if (kinds != 1) r.fail(p, "give exactly one of goal, waypoints or formation (got " + std::to_string(kinds) + ")");
+      if (n[k]["goal"].IsDefined()) {
+        e.kind = MissionEvent::Kind::kGoal;
+        e.points = {r.vec3(n[k]["goal"], p + ".goal")};
+      } else if (n[k]["waypoints"].IsDefined()) {
+        e.kind = MissionEvent::Kind::kWaypoints;
+        e.points = points(n[k]["waypoints"], p + ".waypoints", "[x, y, z] waypoints");
+      } else {
+        e.kind = MissionEvent::Kind::kFormation;
+        e.formation = points(n[k]["formation"], p + ".formation", "[dx, dy, dz] displacements");
+      }
+      if (n[k]["assign"].IsDefined()) {
+        if (e.kind != MissionEvent::Kind::kFormation) r.fail(p + ".assign", "belongs to a formation event");
+        const auto& assign = field("assign");
+        read_value(r, n[k]["assign"], p + ".assign", assign.info, assign.ref(e));
+      }
+    }
+  }
+
   void dynamics(const YAML::Node& n) {
     if (!n.IsMap()) r.fail("dynamics", "expected a mapping {model: kinematic | mujoco, ...}, got " + Reader::describe(n));
     const ScenarioKey& model = *find_scenario_key("dynamics.model");
@@ -205,6 +278,7 @@ struct Parser {
     for (int i = 0; i < s.size(); ++i) max_in = std::max(max_in, static_cast<int>(s.adjacency.row(i).count()));
     if (!given.contains("controller.max_neighbours")) s.controller.max_neighbours = std::max(s.controller.max_neighbours, max_in);
     if (!given.contains("controller.max_sensed")) s.controller.max_sensed = std::max(s.controller.max_sensed, s.controller.max_neighbours);
+    if (s.mission.has_leader && !given.contains("mission.leader.position")) s.mission.leader.position = default_leader_position(s);
   }
 };
 

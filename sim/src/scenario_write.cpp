@@ -118,14 +118,61 @@ void write_dynamics(YAML::Emitter& e, const Scenario& s) {
   e << YAML::EndMap;
 }
 
+void write_points(YAML::Emitter& e, const std::vector<Eigen::Vector3d>& points) {
+  e << YAML::Flow << YAML::BeginSeq;
+  for (const auto& p : points) vec(e, p, 3);
+  e << YAML::EndSeq;
+}
+
+void write_events(YAML::Emitter& e, const Scenario& s) {
+  e << YAML::BeginSeq;
+  for (const MissionEvent& ev : s.mission.events) {
+    e << YAML::Flow << YAML::BeginMap << YAML::Key << "at" << YAML::Value << Num{ev.at};
+    if (ev.kind == MissionEvent::Kind::kGoal) {
+      e << YAML::Key << "goal" << YAML::Value;
+      vec(e, ev.points.empty() ? Eigen::Vector3d::Zero() : ev.points.front(), 3);
+    } else if (ev.kind == MissionEvent::Kind::kWaypoints) {
+      e << YAML::Key << "waypoints" << YAML::Value;
+      write_points(e, ev.points);
+    } else {
+      e << YAML::Key << "formation" << YAML::Value;
+      write_points(e, ev.formation);
+      e << YAML::Key << "assign" << YAML::Value << (ev.assign == MissionEvent::Assign::kOptimal ? "optimal" : "keep");
+    }
+    e << YAML::EndMap;
+  }
+  e << YAML::EndSeq;
+}
+
+void write_informed(YAML::Emitter& e, const Scenario& s) {
+  if (s.mission.leader.informed_all) {
+    e << "all";
+    return;
+  }
+  e << YAML::Flow << YAML::BeginSeq;
+  for (int i : s.mission.leader.informed) e << i;
+  e << YAML::EndSeq;
+}
+
+//! Keys of a part the scenario does not have: no mission (issue 14), or a mission without a leader.
+bool absent(const ScenarioKey& k, const Scenario& s) {
+  if (!k.path.starts_with("mission")) return false;
+  return !s.mission.enabled || (k.path.starts_with("mission.leader") && !s.mission.has_leader);
+}
+
 //! The mapping at `path` ("" the top level), its keys in scenario_keys() order.
 void write_mapping(YAML::Emitter& e, const std::string& path, const Scenario& s) {
   e << YAML::BeginMap;
   for (const ScenarioKey& k : scenario_keys()) {
     if (k.parent() != path) continue;
     if (k.has_member() && off(*k.info, k.member(s))) continue;
+    if (absent(k, s)) continue;
     e << YAML::Key << std::string(k.name()) << YAML::Value;
-    if (k.path == "agents") {
+    if (k.path == "mission.events") {
+      write_events(e, s);
+    } else if (k.path == "mission.leader.informed") {
+      write_informed(e, s);
+    } else if (k.path == "agents") {
       e << YAML::BeginSeq;
       for (const auto& a : s.agents) write_item(e, agent_fields(), a);
       e << YAML::EndSeq;

@@ -26,6 +26,21 @@ double formation_error(std::span<const Eigen::Vector3d> x, const std::vector<Age
   return std::sqrt(worst);
 }
 
+double formation_error(std::span<const Eigen::Vector3d> x, std::span<const Eigen::Vector3d> d,
+                       const std::vector<AgentSpec>& agents, const Eigen::Vector3d* leader) {
+  double worst = 0.0;
+  const size_t n = x.size();
+  for (size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3d zi = x[i] - d[i];
+    if (leader != nullptr) {  // every controlled quadcopter at L + its slot's displacement
+      if (agents[i].controlled) worst = std::max(worst, (zi - *leader).squaredNorm());
+      continue;
+    }
+    for (size_t j = i + 1; j < n; ++j) worst = std::max(worst, (zi - (x[j] - d[j])).squaredNorm());
+  }
+  return std::sqrt(worst);
+}
+
 namespace {
 
 std::uint64_t mix(std::uint64_t x) {  // splitmix64 finaliser
@@ -141,8 +156,11 @@ struct Simulator::Impl {
   SettleRule settle;
   bool finished = false;
   Trajectory traj;
+  Mission mission;                          //!< issue 14 (does nothing without a mission)
+  std::vector<Eigen::Vector3d> leader_path; //!< (Hp + 1) the leader along the horizon, this step
+  std::vector<Eigen::Vector3d> neighbour_d; //!< scratch of apply_formation
 
-  Impl(const Scenario& s, SimulatorOptions o) : sc(s), opt(o), workers(o.threads) {}
+  Impl(const Scenario& s, SimulatorOptions o) : sc(s), opt(o), workers(o.threads), mission(s) {}
 
   int n() const { return sc.size(); }
   double t() const { return k * sc.dt; }
@@ -204,6 +222,7 @@ struct Simulator::Impl {
     in.messages = inbox;
     in.sensed = sensed;
     in.obstacles = sc.obstacles;
+    if (mission.gain(i) > 0.0) in.leader = {leader_path, mission.gain(i)};  // the leader along the horizon, this step's
     if (filter_obstacles) {  // obstacles within the sensing radius only, nearest first
       scr.seen.clear();
       auto see = [&](int o) { scr.seen.offer(o, clearance(sc.obstacles[o], x[i], planar), cs.sensing_radius); };
@@ -254,7 +273,17 @@ struct Simulator::Impl {
     plan_stamp = plan_time;
   }
 
+  //! The mission's events due at t_k (a formation change: every controller's displacements) and
+  //! the leader along the horizon, the same for every informed quadcopter.
+  void advance_mission() {
+    if (mission.advance(t()))
+      for (auto& a : agents)
+        if (a.controller) apply_formation(*a.controller, mission, neighbour_d);
+    if (mission.has_leader()) mission.preview(t(), sc.dt, leader_path);
+  }
+
   void compute() {
+    advance_mission();
     std::fill(solve_us.begin(), solve_us.end(), 0.0f);
     const auto x = plant->positions();
     use_grid = !opt.brute_force && std::isfinite(sc.controller.collision.sensing_radius) && n() > 32;
@@ -268,7 +297,10 @@ struct Simulator::Impl {
     }
   }
 
-  void record() { traj.append(k, t(), plant->positions(), commands, statuses, solve_us); }
+  void record() {
+    traj.append(k, t(), plant->positions(), commands, statuses, solve_us);
+    if (mission.enabled()) mission.record(t(), traj.mission);
+  }
 };
 
 Simulator::Simulator(const Scenario& scenario, SimulatorOptions options)
@@ -278,7 +310,8 @@ Simulator::Simulator(const Scenario& scenario, SimulatorOptions options)
   m.plant = make_plant(m.sc);
   const int n = m.n();
   const auto& cs = m.sc.controller;
-  const auto references = scenario_references(m.sc);
+  const auto references = scenario_references(m.sc, m.mission);
+  m.leader_path.assign(static_cast<size_t>(cs.prediction_horizon) + 1, Eigen::Vector3d::Zero());
   m.agents.resize(n);
   size_t max_degree = 0;
   for (int i = 0; i < n; ++i) {
@@ -328,6 +361,7 @@ Simulator::Simulator(const Scenario& scenario, SimulatorOptions options)
     m.obstacle_grid.build(centres, std::max(cs.collision.sensing_radius, 1e-3));
   }
   if (m.opt.record) m.traj.reserve(n, m.sc.steps() / std::max(1, m.opt.record_every) + 2);
+  if (m.opt.record && m.mission.enabled()) m.traj.mission.reserve(n, m.sc.steps() / std::max(1, m.opt.record_every) + 2);
   m.traj.agents = n;
 }
 
@@ -355,12 +389,16 @@ bool Simulator::step() {
   auto& m = *impl_;
   if (m.finished) return false;
   m.compute();
-  const bool settled = m.settle.update(m.sc, m.plant->positions(), m.commands);
+  const bool settled = m.mission.enabled()
+                           ? m.settle.update(m.sc, mission_formation_error(m.sc, m.mission, m.t(), m.plant->positions()),
+                                             m.commands, mission_done(m.mission, m.t()))
+                           : m.settle.update(m.sc, m.plant->positions(), m.commands);
   const bool last = m.k >= m.sc.steps() || settled;
   if (m.opt.record && (last || m.k % std::max(1, m.opt.record_every) == 0)) m.record();
   if (last) {
     m.finished = true;
     m.traj.stopped_early = settled && m.k < m.sc.steps();
+    if (m.mission.enabled()) m.traj.mission.events = m.mission.events();
     return false;
   }
   advance();

@@ -32,6 +32,18 @@ void Trajectory::reserve(int n, int records) {
   solve_us.reserve(total);
 }
 
+void MissionTrack::reserve(int n, int records) {
+  const size_t total = static_cast<size_t>(n) * static_cast<size_t>(records);
+  leader.reserve(records);
+  arrived.reserve(records);
+  segment_time.reserve(records);
+  path_event.reserve(records);
+  formation_event.reserve(records);
+  applied.reserve(records);
+  slot.reserve(total);
+  displacement.reserve(total);
+}
+
 void Trajectory::append(int k, double t, std::span<const Eigen::Vector3d> positions, std::span<const Eigen::Vector3d> commands,
                         std::span<const AgentStatus> statuses, std::span<const float> solve_times) {
   step.push_back(k);

@@ -1,4 +1,4 @@
-fmpc_add_gtest(fmpc_sim_tests SOURCES test_scenario.cpp test_metrics.cpp test_simulator.cpp LIBS fmpc::sim yaml-cpp LABELS sim)
+fmpc_add_gtest(fmpc_sim_tests SOURCES test_scenario.cpp test_metrics.cpp test_simulator.cpp test_mission.cpp LIBS fmpc::sim yaml-cpp LABELS sim)
 target_compile_definitions(fmpc_sim_tests PRIVATE FMPC_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 # The fmpc binary end to end (exit codes, messages, outputs, plots): sim/tests/test_cli.py.
 add_test(NAME fmpc_cli COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_cli.py $<TARGET_FILE:fmpc> ${PROJECT_SOURCE_DIR})

@@ -12,12 +12,19 @@
 namespace fmpc::sim {
 namespace {
 
-long allocations_over_steps(bool record, int threads, bool second_pass) {
+long allocations_over_steps(bool record, int threads, bool second_pass, bool mission = false) {
   SwarmSpec spec;
   spec.agents = 200;  // > 32: the spatial grid is used; columns: the obstacle grid too
   Scenario s = make_swarm(spec);
   s.duration = 100.0;
   s.second_pass = second_pass;
+  if (mission) {  // issue 14: a leader flying waypoints while the steps are counted (events: at setup, at 0)
+    s.mission.enabled = s.mission.has_leader = true;
+    s.mission.leader.position = default_leader_position(s);
+    s.mission.leader.speed = 0.2;
+    const Eigen::Vector3d p = s.mission.leader.position;
+    s.mission.events.push_back({0.0, MissionEvent::Kind::kWaypoints, {p + Eigen::Vector3d(5, 0, 0), p + Eigen::Vector3d(5, 5, 0)}, {}, {}});
+  }
   SimulatorOptions opt;
   opt.record = record;
   opt.threads = threads;
@@ -34,6 +41,7 @@ TEST(SwarmAllocations, NoneInSteadyState) {
   EXPECT_EQ(allocations_over_steps(true, 1, false), 0) << "recording writes into reserved buffers";
   EXPECT_EQ(allocations_over_steps(false, 2, false), 0) << "two worker threads";
   EXPECT_EQ(allocations_over_steps(false, 1, true), 0) << "second pass";
+  EXPECT_EQ(allocations_over_steps(true, 2, false, true), 0) << "a mission: the leader moving along waypoints";
 }
 
 TEST(SwarmAllocations, CounterWorks) {

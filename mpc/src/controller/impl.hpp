@@ -209,7 +209,7 @@ struct Controller::Impl {
   using RowKind = controller::RowKind;
   using VecRef = Eigen::Ref<const Eigen::VectorXd>;
 
-  Impl(const ControllerSettings& settings, const FormationData& formation);
+  Impl(const ControllerSettings& settings, const FormationData& formation_data);
 
   const controller::Model model;
   // Shorthands for the model's most used fields.
@@ -231,6 +231,9 @@ struct Controller::Impl {
   Eigen::Vector3d x0_cache = Eigen::Vector3d::Zero();  //!< x_i(k) of this step [m]
 
   // ---- neighbours, reference, cost ----
+  //! The formation as it is now: model.fm with the displacements and the predefined reference of
+  //! the latest change (set_displacements, set_predefined_reference; issue 14). Sized at setup.
+  FormationData formation;
   std::vector<controller::Other> others;
   int n_others = 0;
   Eigen::Matrix3Xd sumZ, w, Xlin, Xlin_cur, X, q, M, suffix, e0, scratch3;  //!< (3 x Hp); M, suffix (3 x 3Hp)

@@ -136,11 +136,12 @@ namespace fmpc {
 
 using namespace controller;
 
-Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& formation)
-    : model(settings, formation), s(model.s), hz(model.hz), hp(model.hp), hu(model.hu), n(model.n), T(model.T),
+Controller::Impl::Impl(const ControllerSettings& settings, const FormationData& formation_data)
+    : model(settings, formation_data), s(model.s), hz(model.hz), hp(model.hp), hu(model.hu), n(model.n), T(model.T),
       lb(model.lb), ub(model.ub), Lh(Eigen::MatrixXd::Zero(model.n, model.n)),
       solver(model.cap.n_max, model.cap.m_max), working_set(model.n) {
   const Capacity& cap = model.cap;
+  formation = model.fm;
   committed.U = Eigen::VectorXd::Zero(n);
   current.U = Eigen::VectorXd::Zero(n);
   others.resize(cap.others);

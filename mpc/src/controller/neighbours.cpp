@@ -70,31 +70,52 @@ void Controller::Impl::gather(const StepInput& in) {
   }
 }
 
+namespace {
+// Whether `leader` is a virtual leader this step can use: a positive gain and Hp + 1 finite
+// positions (anything else is no leader: the reference stays Eq. 11).
+bool usable_leader(const LeaderInput& leader, int hp) {
+  if (!(leader.gain > 0.0) || !std::isfinite(leader.gain) || static_cast<int>(leader.path.size()) != hp + 1) return false;
+  for (const Eigen::Vector3d& p : leader.path)
+    if (!p.allFinite()) return false;
+  return true;
+}
+}  // namespace
+
 double Controller::Impl::reference_and_cost(const StepInput& in, const Eigen::Vector3d& x0) {
   // Reference: Eq. 11-17 (dynamic) or Eq. 33 (predefined); w = constant part of z_i - r_i.
-  const Eigen::Vector3d zi = x0 - model.fm.displacement;  // Eq. 2
+  const Eigen::Vector3d zi = x0 - formation.displacement;  // Eq. 2
   int N = 0;
   Eigen::Vector3d sum_now = Eigen::Vector3d::Zero();
   sumZ.setZero();
   for (int i = 0; i < n_others; ++i) {
     const Other& o = others[i];
     if (o.neighbour < 0) continue;
-    const Eigen::Vector3d& dj = model.fm.neighbours[o.neighbour].displacement;
+    const Eigen::Vector3d& dj = formation.neighbours[o.neighbour].displacement;
     for (int t = 0; t < hp; ++t) sumZ.col(t) += o.Y.col(t) - dj;  // z_j = x_j - d_j (Eq. 21)
     sum_now += o.now - dj;
     ++N;
   }
   double alpha;
   Eigen::Vector3d ref_now;
-  if (s.reference == ReferenceKind::kDynamic) {
+  const bool led = usable_leader(in.leader, hp);  // informed of a virtual leader (issue 14)
+  if (s.reference == ReferenceKind::kDynamic && led) {
+    // Eq. 11 extended (issue 14): the leader L as one more member of the average with weight g,
+    // r_i(k+t) = (sum_{j in N_i and i} z_j(k+t) + g L(k+t)) / (N + 1 + g); its future positions
+    // are the feed-forward that lets the reference move with a moving leader. Eq. 16-17 then read
+    // z_i - r_i = ((N+g)/(N+1+g)) (P_X z_i + P_U U) - (sum_j z_j + g L)/(N+1+g).
+    const double g = in.leader.gain, den = N + 1.0 + g;
+    alpha = (N + g) / den;
+    for (int t = 0; t < hp; ++t) w.col(t) = alpha * zi - (sumZ.col(t) + g * in.leader.path[t + 1]) / den;
+    ref_now = (zi + sum_now + g * in.leader.path[0]) / den;
+  } else if (s.reference == ReferenceKind::kDynamic) {
     // Eq. 16-17: R = Q + S U with S = P_U/(N+1), so z_i - r_i = (N/(N+1)) (P_X z_i + P_U U) - sum_j z_j/(N+1).
     alpha = static_cast<double>(N) / (N + 1);
     for (int t = 0; t < hp; ++t) w.col(t) = alpha * zi - sumZ.col(t) / (N + 1);
     ref_now = (zi + sum_now) / (N + 1);
   } else {
-    // Eq. 33 reference, S = 0 (A.6-A.7).
+    // Eq. 33 reference, S = 0 (A.6-A.7); with a leader, Eq. 33 extended (predefined_references).
     alpha = 1.0;
-    const auto& R = model.fm.predefined_reference;
+    const auto& R = formation.predefined_reference;
     const long k = std::max(0L, std::lround(in.time / T));
     const long last = static_cast<long>(R.size()) - 1;
     for (int t = 0; t < hp; ++t) w.col(t) = zi - R[std::min(k + t + 1, last)];
@@ -126,6 +147,22 @@ double Controller::Impl::reference_and_cost(const StepInput& in, const Eigen::Ve
   H.diagonal().array() += 2.0 * std::max(s.control_weight, 1e-8);
   for (int t = 0; t < hp; ++t) scratch3.col(t) = model.weight_mask(t) * w.col(t);
   hz.transpose_apply(scratch3, f, 2.0 * lambda * alpha, false);
+  if (led) {
+    // Issue 14: the reference's velocity fed forward, gamma |u(k+s) - v(s)|^2 instead of gamma
+    // |u(k+s)|^2 (f -= 2 gamma v) for an informed quadcopter: v(s) = (L(k+s+1) - L(k+s)) / T, the
+    // leader's (dynamic reference), or Eq. 33's own (predefined). Flying with the leader then
+    // costs no input, so a moving leader is tracked without the lag gamma |u|^2 leaves.
+    const double g2 = 2.0 * std::max(s.control_weight, 1e-8) / T;
+    const auto& R = formation.predefined_reference;
+    const long k = std::max(0L, std::lround(in.time / T));
+    const long last = static_cast<long>(R.size()) - 1;
+    for (int a = 0; a < hu; ++a) {
+      const Eigen::Vector3d step = s.reference == ReferenceKind::kDynamic
+                                       ? Eigen::Vector3d(in.leader.path[a + 1] - in.leader.path[a])
+                                       : Eigen::Vector3d(R[std::min(k + a + 1, last)] - R[std::min(k + a, last)]);
+      f.segment<3>(3 * a) -= g2 * step;
+    }
+  }
   return kc;
 }
 

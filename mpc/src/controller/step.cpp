@@ -167,18 +167,45 @@ AgentMessage Controller::message(const StepInput& in) const {
 
 void Controller::set_qp_sink(QpSink* sink) { impl_->sink = sink; }
 const ControllerSettings& Controller::settings() const { return impl_->s; }
-const FormationData& Controller::formation() const { return impl_->model.fm; }
+const FormationData& Controller::formation() const { return impl_->formation; }
 
-// Eq. 33: r_i(k+1) = r_i(k) + Tr sum_j a_ij (r_j(k) - r_i(k)), Euler at Tr, sampled every T.
+bool Controller::set_displacements(const Eigen::Vector3d& own, std::span<const Eigen::Vector3d> neighbours) {
+  FormationData& f = impl_->formation;
+  if (neighbours.size() != f.neighbours.size() || !own.allFinite()) return false;
+  for (const Eigen::Vector3d& d : neighbours)
+    if (!d.allFinite()) return false;
+  f.displacement = own;
+  for (size_t a = 0; a < neighbours.size(); ++a) f.neighbours[a].displacement = neighbours[a];
+  return true;
+}
+
+bool Controller::set_predefined_reference(std::span<const Eigen::Vector3d> reference) {
+  std::vector<Eigen::Vector3d>& r = impl_->formation.predefined_reference;
+  if (reference.size() != r.size()) return false;
+  for (const Eigen::Vector3d& p : reference)
+    if (!p.allFinite()) return false;
+  std::copy(reference.begin(), reference.end(), r.begin());
+  return true;
+}
+
+// Eq. 33: r_i(k+1) = r_i(k) + Tr sum_j a_ij (r_j(k) - r_i(k)), Euler at Tr, sampled every T;
+// with a virtual leader (issue 14) + Tr g_i (L(t) - r_i(k)), L linear between the control steps.
 std::vector<std::vector<Eigen::Vector3d>> predefined_references(const Eigen::MatrixXi& adjacency,
                                                                 const std::vector<Eigen::Vector3d>& z0,
-                                                                double period, double euler_step, int steps) {
+                                                                double period, double euler_step, int steps,
+                                                                std::span<const Eigen::Vector3d> leader,
+                                                                std::span<const double> gains) {
   const int n = static_cast<int>(z0.size());
   if (adjacency.rows() != n || adjacency.cols() != n)
     throw std::invalid_argument("predefined_references: adjacency is " + std::to_string(adjacency.rows()) + " x " +
                                 std::to_string(adjacency.cols()) + ", expected " + std::to_string(n) + " x " + std::to_string(n));
   if (!(period > 0.0) || !(euler_step > 0.0) || steps < 0)
     throw std::invalid_argument("predefined_references: period, euler_step must be > 0 and steps >= 0");
+  const bool led = !leader.empty();
+  if (led && (static_cast<int>(leader.size()) != steps + 1 || static_cast<int>(gains.size()) != n))
+    throw std::invalid_argument("predefined_references: a leader needs steps + 1 = " + std::to_string(steps + 1) +
+                                " positions (got " + std::to_string(leader.size()) + ") and " + std::to_string(n) +
+                                " gains (got " + std::to_string(gains.size()) + ")");
   const long sub = std::max(1L, std::lround(period / euler_step));
   const double h = period / sub;
   std::vector<std::vector<Eigen::Vector3d>> r(n, std::vector<Eigen::Vector3d>(steps + 1));
@@ -186,10 +213,14 @@ std::vector<std::vector<Eigen::Vector3d>> predefined_references(const Eigen::Mat
   for (int i = 0; i < n; ++i) r[i][0] = cur[i];
   for (int k = 1; k <= steps; ++k) {
     for (long e = 0; e < sub; ++e) {
+      // The leader at the substep's start, between L((k-1) T) and L(k T).
+      const double a = static_cast<double>(e) / static_cast<double>(sub);
+      const Eigen::Vector3d L = led ? Eigen::Vector3d((1.0 - a) * leader[k - 1] + a * leader[k]) : Eigen::Vector3d::Zero();
       for (int i = 0; i < n; ++i) {
         Eigen::Vector3d u = Eigen::Vector3d::Zero();
         for (int j = 0; j < n; ++j)
           if (adjacency(i, j) != 0 && j != i) u += cur[j] - cur[i];  // Eq. 4
+        if (led && gains[i] > 0.0) u += gains[i] * (L - cur[i]);  // Eq. 33 extended
         next[i] = cur[i] + h * u;
       }
       cur.swap(next);

@@ -13,7 +13,9 @@
 
 namespace fmpc {
 
-//! What one quadcopter knows of the formation at setup.
+//! What one quadcopter knows of the formation at setup. The displacements (and the predefined
+//! reference) may change at run time (Controller::set_displacements, set_predefined_reference:
+//! a formation change, issue 14); the ids do not.
 struct FormationData {
   struct Neighbour {
     std::int32_t id = -1;
@@ -33,12 +35,23 @@ enum class StepStatus {
 };
 const char* to_string(StepStatus);
 
+//! A virtual leader the quadcopter is informed of (issue 14, docs/controller.md "A virtual
+//! leader"): where the formation's reference point should be, now and along the horizon. It
+//! enters the dynamic reference (Eq. 11 extended); the predefined one (Eq. 33) has it already.
+struct LeaderInput {
+  //! (Hp + 1) L(t_k + s T) for s = 0..Hp [m]: the leader now and where it will be. Empty (or
+  //! gain 0): no leader, the reference is Eq. 11 as it stands.
+  std::span<const Eigen::Vector3d> path;
+  double gain = 0.0;  //!< g_i > 0: the leader term's weight in i's consensus
+};
+
 struct StepInput {
   double time = 0.0;                                   //!< [s] now, t_k
   Eigen::Vector3d position = Eigen::Vector3d::Zero();  //!< [m] own x_i(k)
   std::span<const AgentMessage> messages;              //!< latest from neighbours (others ignored)
   std::span<const SensedAgent> sensed;                 //!< others' current positions (avoidance)
   std::span<const Obstacle> obstacles;
+  LeaderInput leader;                                  //!< none by default
 };
 
 //! Views into the controller's buffers, valid until the next step().
@@ -91,7 +104,16 @@ class Controller {
   //! Every later step() passes its QP to sink (nullptr: none). The sink must outlive the steps.
   void set_qp_sink(QpSink* sink);
 
+  //! A formation change (issue 14): d_i and the neighbours' d_j (in FormationData::neighbours
+  //! order) from the next step on. False, and nothing changed, if the count differs from the
+  //! neighbours' or a value is not finite. No allocation.
+  bool set_displacements(const Eigen::Vector3d& own, std::span<const Eigen::Vector3d> neighbours);
+  //! A new Eq. 33 reference r_i(0, 1, 2, ...) of the length given at setup (issue 14: the leader's
+  //! path changed). False, and nothing changed, if the length differs or a value is not finite.
+  bool set_predefined_reference(std::span<const Eigen::Vector3d> reference);
+
   const ControllerSettings& settings() const;
+  //! The formation data as it is now (the displacements and reference of the latest change).
   const FormationData& formation() const;
 
  private:
@@ -101,9 +123,14 @@ class Controller {
 
 //! Eq. 33: consensus trajectories from z(0) = x(0) - d by Euler at Tr, sampled every T.
 //! adjacency(i, j) != 0 means i receives from j. Returns [agent][step] for steps 0..steps.
+//! With a virtual leader (issue 14, Eq. 33 extended): r_i(k+1) = r_i(k) + Tr (sum_j a_ij (r_j - r_i)
+//! + g_i (L - r_i)), `leader` (steps + 1) L at the control steps (linear in between), `gains` (n)
+//! g_i (0: not informed). An empty leader: Eq. 33 as it stands.
 std::vector<std::vector<Eigen::Vector3d>> predefined_references(const Eigen::MatrixXi& adjacency,
                                                                 const std::vector<Eigen::Vector3d>& z0,
                                                                 double period, double euler_step,
-                                                                int steps);
+                                                                int steps,
+                                                                std::span<const Eigen::Vector3d> leader = {},
+                                                                std::span<const double> gains = {});
 
 }  // namespace fmpc

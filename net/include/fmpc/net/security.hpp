@@ -38,8 +38,9 @@ struct Grant {
 //! whose states the world publishes: agent i publishes only its own state and command and
 //! subscribes to every state and pose; the world publishes every pose and the anchors' states and
 //! subscribes to the commands; the launcher subscribes to poses (its clock); the commander (a
-//! ground station or a ROS 2 node) subscribes to every fmpc topic and publishes none, plus ROS 2's
-//! own housekeeping topics (ros_discovery_info, rt/rosout, rt/parameter_events).
+//! ground station, `fmpc command`, or a ROS 2 node) subscribes to every fmpc topic and publishes
+//! the mission commands (rt/fmpc/mission, issue 14), to which every agent and the world subscribe,
+//! plus ROS 2's own housekeeping topics (ros_discovery_info, rt/rosout, rt/parameter_events).
 std::vector<Grant> swarm_grants(int agents, const std::vector<int>& uncontrolled);
 
 //! The signed governance (governance.xml): every topic ("*") read- and write-access controlled,

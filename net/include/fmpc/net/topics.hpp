@@ -13,6 +13,7 @@ namespace fmpc::net {
 using AgentStateMsg = fmpc_msg_dds__AgentState_;      //!< fmpc::msg::dds_::AgentState_
 using PoseMsg = fmpc_msg_dds__Pose_;                  //!< fmpc::msg::dds_::Pose_
 using VelocityCommandMsg = fmpc_msg_dds__VelocityCommand_;  //!< fmpc::msg::dds_::VelocityCommand_
+using MissionCommandMsg = fmpc_msg_dds__MissionCommand_;    //!< fmpc::msg::dds_::MissionCommand_ (issue 14)
 
 template <>
 struct TypeSupport<AgentStateMsg> {
@@ -26,6 +27,14 @@ template <>
 struct TypeSupport<VelocityCommandMsg> {
   static const dds_topic_descriptor_t* descriptor() { return &fmpc_msg_dds__VelocityCommand__desc; }
 };
+
+template <>
+struct TypeSupport<MissionCommandMsg> {
+  static const dds_topic_descriptor_t* descriptor() { return &fmpc_msg_dds__MissionCommand__desc; }
+};
+
+//! rt/fmpc/mission: MissionCommand_, `fmpc command` (a ground station) -> every agent and the world.
+inline std::string mission_topic() { return "rt/fmpc/mission"; }
 
 //! rt/fmpc/agent<i>/state: AgentState_, agent i -> its neighbours.
 inline std::string state_topic(int i) { return "rt/fmpc/agent" + std::to_string(i) + "/state"; }
@@ -48,5 +57,8 @@ inline constexpr TopicQos kCmdQos{true, 4, true};
 //! history before it is taken; the validators then judge each (validate.hpp).
 inline constexpr TopicQos kPoseReaderQos{true, 8, true};
 inline constexpr TopicQos kCmdReaderQos{true, 16, true};
+//! Mission commands: keep the last 16 (a restarted agent replays them in order), readers 32.
+inline constexpr TopicQos kMissionQos{true, 16, true};
+inline constexpr TopicQos kMissionReaderQos{true, 32, true};
 
 }  // namespace fmpc::net

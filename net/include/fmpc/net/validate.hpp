@@ -45,8 +45,9 @@ enum class Verdict : std::uint8_t {
   kJump,            //!< farther from the last accepted position than flyable in the time between
   kStampWindow,     //!< stamp inconsistent: plan stamp far from the stamp, step or clock mismatch
   kQuarantined,     //!< from a writer ignored for a while after an implausible sample
+  kMalformed,       //!< a mission command that no scenario could obey (mission_command.hpp)
 };
-inline constexpr int kVerdictCount = 13;
+inline constexpr int kVerdictCount = 14;
 const char* to_string(Verdict);
 
 //! Whether a verdict puts the writer into quarantine (every rejection except stale).

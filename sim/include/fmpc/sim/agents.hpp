@@ -4,6 +4,7 @@
 #pragma once
 
 #include <fmpc/mpc/controller.hpp>
+#include <fmpc/sim/mission.hpp>
 #include <fmpc/sim/scenario.hpp>
 
 #include <Eigen/Core>
@@ -15,8 +16,26 @@ namespace fmpc::sim {
 
 //! Eq. 33: the predefined references r_i(k) of every quadcopter, [agent][step] for the steps
 //! 0 .. steps() + Hp (from z(0) = x(0) - d, Euler step controller.reference_step); empty unless
-//! controller.reference is predefined.
+//! controller.reference is predefined. With a mission's leader, Eq. 33 extended along the
+//! leader's path (`mission`'s events so far and queued; default: the scenario's).
 std::vector<std::vector<Eigen::Vector3d>> scenario_references(const Scenario& scenario);
+std::vector<std::vector<Eigen::Vector3d>> scenario_references(const Scenario& scenario, const Mission& mission);
+
+//! Issue 14: hands quadcopter i's controller the displacements in force in `mission`, its own
+//! and its neighbours' (a formation change). `scratch` holds the neighbours' (sized once, no
+//! allocation after). False if the controller refused them (it then keeps the old ones).
+bool apply_formation(Controller& controller, const Mission& mission, std::vector<Eigen::Vector3d>& scratch);
+
+//! The leader input of quadcopter i at time t: `path` (Hp + 1, sized by the caller) filled with the
+//! leader's positions L(t + s dt), s = 0..Hp, when i is informed; none otherwise.
+LeaderInput leader_input(const Mission& mission, int i, double t, double dt, std::span<Eigen::Vector3d> path);
+
+//! The formation error the run is judged by now [m]: formation_error() without a mission; with
+//! one, with the displacements in force and, with a leader, relative to it (simulator.hpp).
+double mission_formation_error(const Scenario& scenario, const Mission& mission, double t,
+                               std::span<const Eigen::Vector3d> positions);
+//! Whether the mission is over at t: every event applied and the leader at the end of its path.
+bool mission_done(const Mission& mission, double t);
 
 //! What quadcopter i knows of the formation at setup: its displacement, its graph neighbours
 //! N_i (increasing ids) with theirs, and its predefined reference (references from
@@ -54,6 +73,9 @@ class SettleRule {
   //! True once the run may stop (always false unless stop_when_settled).
   bool update(const Scenario& scenario, std::span<const Eigen::Vector3d> positions,
               std::span<const Eigen::Vector3d> commands);
+  //! The same with the step's formation error [m] given (a mission's: mission_formation_error),
+  //! and never before `may_stop` (a mission: mission_done).
+  bool update(const Scenario& scenario, double formation_error, std::span<const Eigen::Vector3d> commands, bool may_stop);
 
  private:
   int settled_ = 0;  //!< consecutive settled steps so far

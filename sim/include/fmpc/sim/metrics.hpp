@@ -31,7 +31,39 @@ struct Summary {
   std::vector<double> path_length;       //!< (n) [m] 3-D path length of each quadcopter
   //! RMS over controlled quadcopters and steps of |u(k+1) - u(k)| [m/s]: lower is smoother.
   double command_roughness = 0.0;
+
+  //! Issue 14: what a mission achieved, event by event (none without a mission).
+  struct Event {
+    int index = 0;
+    double at = 0.0;                     //!< [s]
+    std::string kind;                    //!< goal | waypoints | formation
+    std::vector<Eigen::Vector3d> points; //!< [m] the goal, the waypoints or the displacements
+    std::string assign;                  //!< formation: keep | optimal ("" otherwise)
+    //! [s] first record from `at` on at which the event is done: a goal / the last waypoint with
+    //! the leader there and the formation around it, or the new formation reached (null: never,
+    //! e.g. a later event came first).
+    std::optional<double> reached_at;
+    //! Over the event's window (from its `at` to the next event's, or the end).
+    std::optional<double> min_agent_distance;  //!< [m] collision plane
+    std::optional<double> max_edge_distance;   //!< [m] 3-D, linked pairs
+    int collisions = 0;                  //!< quadcopter-steps closer than D (as `collisions`)
+    int connectivity_violations = 0;     //!< edge-steps beyond E (connectivity on)
+  };
+  struct MissionResult {
+    std::vector<Event> events;
+    //! |mean over controlled i of (x_i - d_i) - L| [m]: the formation's reference point against
+    //! the leader, over every record with a leader, and over the steady straight stretches
+    //! (at least kSteadyTime on one straight segment of the leader's path).
+    struct Error {
+      int records = 0;
+      double rms = 0.0, max = 0.0;
+    } reference_point, steady_tracking;
+  };
+  std::optional<MissionResult> mission;
 };
+
+//! [s] time on one straight segment of the leader's path after which its tracking counts as steady.
+inline constexpr double kSteadyTime = 3.0;
 
 //! The metrics of issue 3 section 3 (docs/simulation.md defines each).
 Summary summarize(const Scenario& scenario, const Trajectory& trajectory);
@@ -41,8 +73,14 @@ std::string trajectory_csv(const Trajectory& trajectory);
 //! summary.json text (keys in a fixed order).
 std::string summary_json(const Summary& summary, const Scenario& scenario);
 
-//! Writes trajectory.csv, summary.json and scenario.yaml into `dir` (created if needed); every file
-//! is written to a temporary name and renamed, so a reader never sees half a file.
+//! mission.csv (issue 14): `step,t,leader_x,leader_y,leader_z,event,slot_0,...`, one row per
+//! record: the leader (empty without one), the index of the last event applied (-1: none) and
+//! each quadcopter's slot. Empty text without a mission.
+std::string mission_csv(const Trajectory& trajectory);
+
+//! Writes trajectory.csv, summary.json and scenario.yaml (and with a mission mission.csv) into
+//! `dir` (created if needed); every file is written to a temporary name and renamed, so a reader
+//! never sees half a file.
 void write_run(const std::string& dir, const Scenario& scenario, const Trajectory& trajectory, const Summary& summary);
 
 //! Writes `text` to `path` through a temporary file and a rename.

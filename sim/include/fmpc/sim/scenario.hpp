@@ -49,6 +49,37 @@ struct DynamicsSpec {
   std::string options_yaml;  //!< the `dynamics` mapping without `model`, as YAML text ("" if none)
 };
 
+//! One step of a mission (issue 14, docs/scenario.md "mission"): from `at` on, the leader flies to
+//! a goal, or along waypoints, or the formation changes.
+struct MissionEvent {
+  enum class Kind : std::uint8_t { kGoal, kWaypoints, kFormation };
+  enum class Assign : std::uint8_t { kKeep, kOptimal };  //!< keep: each slot keeps its quadcopter
+  double at = 0.0;                         //!< [s] applies from this time on
+  Kind kind = Kind::kGoal;
+  std::vector<Eigen::Vector3d> points;     //!< [m] goal: one point; waypoints: in order
+  std::vector<Eigen::Vector3d> formation;  //!< [m] kFormation: the new displacements, one per slot
+  Assign assign = Assign::kKeep;
+};
+
+//! The virtual leader: where the formation's reference point should be.
+struct LeaderSpec {
+  //! [m] its start; load_scenario fills the default, the mean of x_i(0) - d_i
+  //! (default_leader_position); a scenario built in code sets it.
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  double speed = 0.5;          //!< [m/s] along its path, > 0
+  bool informed_all = true;    //!< every controlled quadcopter hears the leader
+  std::vector<int> informed;   //!< otherwise these (the others follow through the graph)
+  double gain = 1.0;           //!< g: weight of the leader term in an informed quadcopter's consensus
+};
+
+//! `mission`: a virtual leader and a list of events. Absent (enabled false): today's behaviour.
+struct MissionSpec {
+  bool enabled = false;      //!< the scenario has a `mission` mapping
+  bool has_leader = false;   //!< it has a `mission.leader` mapping
+  LeaderSpec leader;
+  std::vector<MissionEvent> events;  //!< in increasing (non-decreasing) `at`
+};
+
 struct Scenario {
   std::string name;
   std::string source;         //!< file it was read from (for messages); "" if built in code
@@ -65,6 +96,7 @@ struct Scenario {
   NoiseSettings noise;
   SuccessSettings success;
   DynamicsSpec dynamics;
+  MissionSpec mission;        //!< issue 14; not enabled: none
 
   int size() const { return static_cast<int>(agents.size()); }
   //! Number of control steps taken after the initial state: round(duration / dt).
@@ -86,6 +118,14 @@ Scenario parse_scenario(const std::string& text, const std::string& filename, st
 std::vector<std::string> validate_scenario(const Scenario& scenario);
 //! The scenario as YAML with every key explicit (resolved defaults), readable by parse_scenario.
 std::string write_scenario(const Scenario& scenario);
+
+//! A YAML file holding a non-empty list of [x, y, z] points (`fmpc command --waypoints FILE`,
+//! `--formation FILE`). Throws ScenarioError ("file: [k]: problem") on bad input.
+std::vector<Eigen::Vector3d> load_points(const std::string& path);
+
+//! The leader's default start: the mean over the quadcopters of x_i(0) - d_i (where consensus of
+//! the virtual agents would begin).
+Eigen::Vector3d default_leader_position(const Scenario& scenario);
 
 //! Assumption 3: some quadcopter (a root) reaches every other one along information flow
 //! (j -> i when i receives from j). Returns a root, or -1 if there is none.

@@ -40,6 +40,8 @@ const ScenarioKey* find_scenario_key(std::string_view path);
 //! The keys of each quadcopter (agents[i].<key>) and of each obstacle (obstacles[k].<key>).
 std::span<const fields::Field<AgentSpec>> agent_fields();
 std::span<const fields::Field<Obstacle>> obstacle_fields();
+//! The keys of each mission event (mission.events[e].<key>).
+std::span<const fields::Field<MissionEvent>> event_fields();
 
 //! The rules across a scenario's own keys (the controller's: controller_relations(), under
 //! `controller.`): duration of at least one period, capacities that fit the graph, dt ==
@@ -47,7 +49,8 @@ std::span<const fields::Field<Obstacle>> obstacle_fields();
 std::span<const fields::Relation<Scenario>> scenario_relations();
 
 //! The key tables of docs/scenario.md as markdown, one per section: "scenario" (the top level,
-//! agents, graph, obstacles, noise, success, dynamics.model) and "controller" (controller.*).
+//! agents, graph, obstacles, noise, success, dynamics.model), "controller" (controller.*) and
+//! "mission" (mission.*).
 std::vector<std::string> key_table_sections();
 std::string key_table(const std::string& section);
 //! `markdown` with each generated table (between "<!-- keys: SECTION -->" and "<!-- end keys -->")

@@ -77,5 +77,9 @@ class Simulator {
 
 //! max over pairs |(x_i - d_i) - (x_j - d_j)| [m]: the formation error (0 = formation reached).
 double formation_error(std::span<const Eigen::Vector3d> positions, const std::vector<AgentSpec>& agents);
+//! Issue 14: the same with the displacements `d` (n) in force; with a leader L (not null), max
+//! over the controlled quadcopters of |x_i - d_i - L| (each within it of L + its slot's d).
+double formation_error(std::span<const Eigen::Vector3d> positions, std::span<const Eigen::Vector3d> d,
+                       const std::vector<AgentSpec>& agents, const Eigen::Vector3d* leader);
 
 }  // namespace fmpc::sim

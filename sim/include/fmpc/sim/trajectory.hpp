@@ -3,6 +3,7 @@
 #pragma once
 
 #include <fmpc/mpc/controller.hpp>
+#include <fmpc/sim/scenario.hpp>
 
 #include <Eigen/Core>
 #include <cstdint>
@@ -16,6 +17,21 @@ enum class AgentStatus : std::uint8_t { kOptimal, kRelaxed, kFallback, kUncontro
 const char* to_string(AgentStatus);
 AgentStatus agent_status(StepStatus);
 
+//! A mission's state at each record (issue 14; empty without a mission): mission.csv and the
+//! per-event metrics of summary.json. Filled by Mission::record alongside Trajectory::append.
+struct MissionTrack {
+  bool has_leader = false;
+  std::vector<Eigen::Vector3d> leader;        //!< (records) L(t_k) [m] (with a leader)
+  std::vector<char> arrived;                  //!< (records) the leader at the end of its path
+  std::vector<double> segment_time;           //!< (records) [s] on the current straight segment, -1 arrived
+  std::vector<int> path_event, formation_event, applied;  //!< (records) events in force (-1: none), events applied
+  std::vector<int> slot;                      //!< (records x n) each quadcopter's slot
+  std::vector<Eigen::Vector3d> displacement;  //!< (records x n) its slot's displacement [m]
+  std::vector<MissionEvent> events;           //!< every event, in the order they applied (Mission::events)
+  int records() const { return static_cast<int>(leader.size()); }
+  void reserve(int n, int records);  //!< room for `records` records of n quadcopters
+};
+
 struct Trajectory {
   int agents = 0;                        //!< n
   std::vector<int> step;                 //!< (steps) control step index k of each record
@@ -25,6 +41,7 @@ struct Trajectory {
   std::vector<AgentStatus> status;       //!< (steps x n)
   std::vector<float> solve_us;           //!< (steps x n) controller wall time [us]; 0 if uncontrolled
   bool stopped_early = false;            //!< the run stopped once converged and settled
+  MissionTrack mission;                  //!< issue 14: empty without a mission
 
   int records() const { return static_cast<int>(time.size()); }
   const Eigen::Vector3d& x(int r, int i) const { return position[static_cast<size_t>(r) * agents + i]; }
