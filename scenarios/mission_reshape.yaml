@@ -4,7 +4,9 @@
 # every number here is ours. The "square" is six points on a 2 m square (corners and the
 # midpoints of two sides), the line 1 m spacing along x (5 m long), the hexagon radius 1.2 m.
 # The columns (radius 0.3 m) at x = 7, y = +-1.3 leave |y| <= 0.5 m to a quadcopter kept D from
-# both. Complete graph, D = 0.5, E = 6 (the line's 5 m), noise 0.01 m, lambda 10, gamma 1.
+# both. Complete graph, D = 0.5, E = 7 (the line is 5 m long; at E = 6 the robust connectivity
+# polytopes, centred on the current midpoints, held the moving line 0.22 m behind its leader),
+# noise 0.01 m, lambda 10, gamma 1.
 name: square to line to hexagon through a gap
 seed: 1
 dt: 0.1
@@ -27,7 +29,7 @@ controller:
   control_weight: 1
   velocity_limit: 2
   collision: {constraints: both, safety_distance: 0.5, gain: 10, plane: xy}
-  connectivity: {constraints: both, max_distance: 6, gain: 1}
+  connectivity: {constraints: both, max_distance: 7, gain: 1}
 noise: {position_stddev: 0.01}
 success: {formation_tolerance: 0.05}
 mission:

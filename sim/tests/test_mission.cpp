@@ -224,7 +224,7 @@ TEST(MissionKeys, WrittenAndReadBackAndAbsentWithoutAMission) {
   EXPECT_EQ(b.mission.events[1].points.size(), 2u);
   EXPECT_EQ(b.mission.events[2].assign, MissionEvent::Assign::kOptimal);
   // No mission: nothing of it in the file (every existing scenario.yaml unchanged).
-  EXPECT_EQ(write_scenario(parse("")).find("mission"), std::string::npos);
+  EXPECT_EQ(write_scenario(parse("")).find("\nmission:"), std::string::npos);
 }
 
 // ---- flying missions -------------------------------------------------------------------------------
@@ -311,7 +311,7 @@ struct Bound {
 // The shipped mission scenarios: no collision, no link beyond E at any step, in both
 // architectures, and every event reached within the time the docs state.
 TEST(MissionFlight, ShippedMissionsAreSafeAndReachEveryEventInTime) {
-  const Bound bounds[] = {{"mission_square.yaml", 6.0}, {"mission_reshape.yaml", 10.0}, {"bebop_mission.yaml", 40.0}};
+  const Bound bounds[] = {{"mission_square.yaml", 6.0}, {"mission_reshape.yaml", 10.0}, {"bebop_mission.yaml", 10.0}};
   for (const Bound& b : bounds)
     for (const Architecture arch : {Architecture::kDistributed, Architecture::kDecentralized}) {
       const Flown f = fly(b.file, arch);

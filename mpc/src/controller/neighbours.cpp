@@ -84,6 +84,7 @@ bool usable_leader(const LeaderInput& leader, int hp) {
 double Controller::Impl::reference_and_cost(const StepInput& in, const Eigen::Vector3d& x0) {
   // Reference: Eq. 11-17 (dynamic) or Eq. 33 (predefined); w = constant part of z_i - r_i.
   const Eigen::Vector3d zi = x0 - formation.displacement;  // Eq. 2
+  const bool led = usable_leader(in.leader, hp);  // informed of a virtual leader (issue 14)
   int N = 0;
   Eigen::Vector3d sum_now = Eigen::Vector3d::Zero();
   sumZ.setZero();
@@ -92,12 +93,13 @@ double Controller::Impl::reference_and_cost(const StepInput& in, const Eigen::Ve
     if (o.neighbour < 0) continue;
     const Eigen::Vector3d& dj = formation.neighbours[o.neighbour].displacement;
     for (int t = 0; t < hp; ++t) sumZ.col(t) += o.Y.col(t) - dj;  // z_j = x_j - d_j (Eq. 21)
+    if (led && !o.has_plan)  // issue 14: a neighbour without a plan is predicted to fly with the leader
+      for (int t = 0; t < hp; ++t) sumZ.col(t) += in.leader.path[t + 1] - in.leader.path[0];
     sum_now += o.now - dj;
     ++N;
   }
   double alpha;
   Eigen::Vector3d ref_now;
-  const bool led = usable_leader(in.leader, hp);  // informed of a virtual leader (issue 14)
   if (s.reference == ReferenceKind::kDynamic && led) {
     // Eq. 11 extended (issue 14): the leader L as one more member of the average with weight g,
     // r_i(k+t) = (sum_{j in N_i and i} z_j(k+t) + g L(k+t)) / (N + 1 + g); its future positions
