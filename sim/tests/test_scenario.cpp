@@ -357,6 +357,7 @@ TEST(ScenarioKeys, EveryRangeIsCheckedWhereTheValueEnters) {
       const std::string msg = error_of(with_key(k.path, bad));
       EXPECT_EQ(msg.rfind("t.yaml: " + k.path + ": ", 0), 0u) << k.path << " = " << bad << ": '" << msg << "'";
       Scenario s = parse_scenario(kBase, "t.yaml");
+      if (k.path.starts_with("mission.")) s.mission.enabled = s.mission.has_leader = true;  // its keys count only then
       const fields::Ref m = k.ref(s);
       if (auto* d = std::get_if<double*>(&m)) **d = std::stod(bad);
       if (auto* i = std::get_if<fields::IntRef>(&m)) i->set(i->member, std::stoll(bad));
@@ -393,9 +394,12 @@ TEST(ScenarioKeys, ControllerValidateUsesTheSameRanges) {
 TEST(ScenarioKeys, EveryKeyIsWrittenAndReadBack) {
   const Scenario a = parse_scenario(kBase, "t.yaml");
   const YAML::Node written = YAML::Load(write_scenario(a));
+  // The mission's keys are written when there is one (issue 14: without, nothing of it).
+  const YAML::Node with_mission = YAML::Load(write_scenario(parse_scenario(std::string(kBase) + "mission:\n  leader: {}\n", "t.yaml")));
+  EXPECT_FALSE(written["mission"].IsDefined());
   for (const ScenarioKey& k : scenario_keys()) {
     if (k.path == "controller.acceleration_limit") continue;  // off: not written
-    YAML::Node n = written;
+    YAML::Node n = k.path.starts_with("mission") ? with_mission : written;
     std::stringstream parts(k.path);
     for (std::string part; std::getline(parts, part, '.');) n.reset(n[part]);
     EXPECT_TRUE(n.IsDefined()) << k.path << " is not written";
