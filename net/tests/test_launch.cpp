@@ -11,6 +11,7 @@
 
 #include <fmpc/net/convert.hpp>
 #include <fmpc/net/dds.hpp>
+#include <fmpc/net/mission_command.hpp>
 #include <fmpc/net/process.hpp>
 #include <fmpc/net/security.hpp>
 #include <fmpc/net/topics.hpp>
@@ -100,6 +101,7 @@ class Launch {
 
   //! Waits for the launch to finish (at most timeout_s) and reads its outputs; the exit code must
   //! be `expected_exit` (0: the run succeeded; 1: it failed, the reasons in messages.json).
+  static constexpr int kAnyExit = -100;  //!< finish(): any exit code will do
   LaunchRun finish(double timeout_s, int expected_exit = 0) {
     LaunchRun r;
     r.dir = dir_ + "/out";
@@ -112,7 +114,7 @@ class Launch {
     r.summary = read_json(r.dir + "/summary.json");
     r.messages = read_json(r.dir + "/messages.json");
     r.x = read_positions(r.dir + "/positions_exact.csv", n_);
-    if (r.exit_code != expected_exit) {
+    if (expected_exit != kAnyExit && r.exit_code != expected_exit) {
       std::ifstream f(dir_ + "/launch.log");
       std::stringstream s;
       s << f.rdbuf();
@@ -824,6 +826,104 @@ TEST(Launch, ChildrenDieWithTheLauncherEvenOnSigkill) {
   }
   for (auto& q : pfds) close(q.fd < 0 ? -q.fd - 1 : q.fd);
   EXPECT_EQ(gone, fds.size()) << "children outlived their launcher";
+}
+
+// ---- missions (issue 14) -----------------------------------------------------------------------
+
+//! Four quadcopters of the widening square with a leader: a goal at 0.5 s and a formation change
+//! with reassignment at 1.5 s (the scenario's own events), noise off.
+sim::Scenario mission_scenario(double duration) {
+  sim::Scenario sc = sim::load_scenario(sim::source_path("scenarios/mission_square.yaml"));
+  sc.noise.position_stddev = 0.0;
+  sc.duration = duration;
+  sc.mission.events.clear();
+  sim::MissionEvent goal;
+  goal.at = 0.5;
+  goal.kind = sim::MissionEvent::Kind::kGoal;
+  goal.points = {Eigen::Vector3d(1.0, 0.5, 1.0)};
+  sim::MissionEvent reshape;
+  reshape.at = 1.5;
+  reshape.kind = sim::MissionEvent::Kind::kFormation;
+  reshape.assign = sim::MissionEvent::Assign::kOptimal;
+  reshape.formation = {{0.75, 0.75, 0}, {-0.75, 0.75, 0}, {-0.75, -0.75, 0}, {0.75, -0.75, 0}};  // the square turned by 90 deg
+  sc.mission.events = {goal, reshape};
+  sim::validate_scenario(sc);
+  return sc;
+}
+
+std::string read_text(const std::string& path) {
+  std::ifstream f(path);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+// Oracle: the in-process Simulator. A mission with a leader, a goal and a formation change with
+// `assign: optimal` flies through `fmpc launch` in lockstep exactly as `fmpc run` does: the same
+// positions step for step, the same mission.csv (leader, events, slots).
+TEST(LaunchMission, LockstepEqualsTheSimulatorStepForStep) {
+  const sim::Scenario sc = mission_scenario(6.0);
+  sim::Simulator s(sc);
+  const sim::Trajectory& t = s.run();
+  const sim::Summary summary = sim::summarize(sc, t);
+  Launch l("mission", sc, {"--mode", "lockstep"});
+  const LaunchRun r = l.finish(90, summary.success ? 0 : 1);
+  const double worst = expect_equal_to_simulator(r, t, sc.size());
+  std::printf("mission in lockstep: largest position difference to the simulator %.3g m\n", worst);
+  EXPECT_EQ(read_text(r.dir + "/mission.csv"), sim::mission_csv(t));
+  ASSERT_TRUE(r.summary.is_object());
+  EXPECT_EQ(r.summary["mission"]["events"].size(), 2u);
+}
+
+// A live command over rt/fmpc/mission in realtime: `fmpc command --goal` (its own process, the
+// same domain and partition options as the launch) after one malformed command from a writer of
+// this test's. Oracles: every agent and the world count the malformed one as dropped and the
+// real one as accepted; each agent's first command computed with the goal left within two
+// periods of the command's source timestamp; the leader ends at the goal (mission.csv).
+TEST(LaunchMission, RealtimeCommandTakesEffectWithinTwoPeriodsAndMalformedOnesAreDropped) {
+  sim::Scenario sc = mission_scenario(6.0);
+  sc.mission.events.clear();  // the leader holds until told
+  sc.success.stop_when_settled = false;
+  Launch l("command", sc, {"--mode", "realtime"});
+  const int readers = sc.size() + 1;  // the agents and the world
+  {
+    Participant p(l.dds());
+    Writer<MissionCommandMsg> bad(p, mission_topic(), kMissionQos);
+    ASSERT_TRUE(bad.wait_matched(readers, 60.0)) << "the agents and the world not discovered";
+    MissionCommandMsg m{};
+    m.at = -1.0;
+    m.kind = 7;  // no such kind
+    m.point_count = 1;
+    ASSERT_TRUE(bad.write(m));
+    ASSERT_EQ(dds_wait_for_acks(bad.get(), DDS_SECS(30)), DDS_RETCODE_OK);
+  }
+  std::vector<std::string> argv = {FMPC_EXECUTABLE, "command", "--goal", "1.5,0.5,1", "--readers", std::to_string(readers),
+                                   "--domain", std::to_string(l.dds().domain), "--partition", l.dds().partition};
+  ChildProcess cmd = ChildProcess::spawn(argv, /*new_group=*/false, "/dev/null", "/dev/null");
+  ASSERT_TRUE(cmd.wait(60.0)) << "fmpc command did not finish";
+  EXPECT_EQ(cmd.exit_code(), 0);
+  const LaunchRun r = l.finish(90, Launch::kAnyExit);  // exit code: whatever the formation did in 6 s
+  ASSERT_TRUE(r.messages.is_object());
+  const double limit_ms = 2.0 * sc.dt * 1e3;
+  int agents = 0;
+  for (const auto& a : r.messages["agents"]) {
+    const auto& mc = a["mission_commands"];
+    EXPECT_EQ(mc["accepted"], 1) << a.dump();
+    EXPECT_EQ(mc["dropped_invalid"], 1) << a.dump();
+    EXPECT_EQ(mc["invalid_by_reason"]["malformed"], 1) << a.dump();
+    ASSERT_FALSE(mc["effect_ms_max"].is_null()) << a.dump();
+    std::printf("agent %d: the command took effect %.1f ms after it was sent (limit %.0f ms)\n", a["agent"].get<int>(),
+                mc["effect_ms_max"].get<double>(), limit_ms);
+    EXPECT_LE(mc["effect_ms_max"].get<double>(), limit_ms);
+    ++agents;
+  }
+  EXPECT_EQ(agents, sc.size());
+  EXPECT_EQ(r.messages["world"]["mission_commands"]["accepted"], 1);
+  EXPECT_EQ(r.messages["world"]["mission_commands"]["dropped_invalid"], 1);
+  const std::string csv = read_text(r.dir + "/mission.csv");
+  const size_t last = csv.rfind('\n', csv.size() - 2);
+  ASSERT_NE(last, std::string::npos);
+  EXPECT_NE(csv.find(",1.500000,0.500000,1.000000,0,", last), std::string::npos) << "the leader's last row: " << csv.substr(last);
 }
 
 }  // namespace
