@@ -926,5 +926,38 @@ TEST(LaunchMission, RealtimeCommandTakesEffectWithinTwoPeriodsAndMalformedOnesAr
   EXPECT_NE(csv.find(",1.500000,0.500000,1.000000,0,", last), std::string::npos) << "the leader's last row: " << csv.substr(last);
 }
 
+// DDS Security: `fmpc command --secure` publishes as the commander, whose permissions grant
+// rt/fmpc/mission, and every agent and the world (permitted to subscribe) obey; a participant of
+// the swarm CA whose permissions lack the topic cannot even create a writer for it.
+TEST(LaunchMission, SecureCommandFromTheCommanderIsObeyedAndNoOneElseMayWrite) {
+  sim::Scenario sc = mission_scenario(5.0);
+  sc.mission.events.clear();
+  sc.success.stop_when_settled = false;
+  const std::string ks = (fs::temp_directory_path() / ("fmpc-mkeys-" + std::to_string(getpid()))).string();
+  fs::remove_all(ks);
+  keys_init(ks);
+  keys_add(ks, swarm_grants(sc.size(), {}));
+  keys_add(ks, {{"/fmpc/intruder", {"rt/other/topic"}, {"rt/other/topic"}}});
+  Launch l("mcsecure", sc, {"--mode", "realtime", "--secure", ks});
+  {
+    DdsOptions o = l.dds();
+    o.keystore = ks;
+    o.enclave = "/fmpc/intruder";
+    Participant intruder(o);
+    EXPECT_THROW(Writer<MissionCommandMsg>(intruder, mission_topic(), kMissionQos), std::exception)
+        << "a participant without the permission created a mission writer";
+  }
+  std::vector<std::string> argv = {FMPC_EXECUTABLE, "command", "--goal", "1.5,0.5,1", "--readers", std::to_string(sc.size() + 1),
+                                   "--domain", std::to_string(l.dds().domain), "--partition", l.dds().partition, "--secure", ks};
+  ChildProcess cmd = ChildProcess::spawn(argv, /*new_group=*/false, "/dev/null", "/dev/null");
+  ASSERT_TRUE(cmd.wait(90.0)) << "fmpc command did not finish";
+  EXPECT_EQ(cmd.exit_code(), 0);
+  const LaunchRun r = l.finish(90, Launch::kAnyExit);
+  ASSERT_TRUE(r.messages.is_object());
+  for (const auto& a : r.messages["agents"]) EXPECT_EQ(a["mission_commands"]["accepted"], 1) << a.dump();
+  EXPECT_EQ(r.messages["world"]["mission_commands"]["accepted"], 1);
+  fs::remove_all(ks);
+}
+
 }  // namespace
 }  // namespace fmpc::net
