@@ -1,9 +1,13 @@
 // Conversion AgentMessage <-> AgentState_ (round trip exact), the validator's verdicts, the
-// latency histogram against sorted samples.
+// latency histogram against sorted samples, the mission commands' judge (issue 14).
 #include <fmpc/net/convert.hpp>
 #include <fmpc/net/inbox.hpp>
 #include <fmpc/net/stats.hpp>
 #include <fmpc/net/validate.hpp>
+#if defined(FMPC_NET_RUNTIME)
+#include <fmpc/net/mission_command.hpp>
+#include <fmpc/sim/scenario.hpp>
+#endif
 
 #include <gtest/gtest.h>
 
@@ -330,6 +334,79 @@ TEST(LatencyHistogram, QuantilesMatchSortedSamplesWithinBinResolution) {
   h2.merge(h);
   EXPECT_EQ(h2.quantile(0.5), h.quantile(0.5));
 }
+
+#if defined(FMPC_NET_RUNTIME)
+// Mission commands (issue 14): the round trip through MissionCommand_ is exact, and each way a
+// command can be wrong gets its verdict (the cases built by hand from the limits: a formation of
+// the wrong size or with two slots closer than D is malformed, a NaN non-finite, a goal that
+// takes a slot outside the receivers' envelope out of bounds).
+TEST(MissionCommands, RoundTripAndEveryWayToBeWrongIsJudged) {
+  const sim::Scenario sc = sim::parse_scenario(R"(name: m
+dt: 0.1
+duration: 5
+agents:
+  - {position: [0, 0, 1], displacement: [0, 0, 0]}
+  - {position: [2, 0, 1], displacement: [1, 0, 0]}
+graph: complete
+controller:
+  collision: {safety_distance: 0.5}
+mission:
+  leader: {position: [0, 0, 1]}
+)", "m.yaml");
+  const sim::Mission mission(sc);
+  MissionLimits l;
+  l.agents = 2;
+  l.has_leader = true;
+  l.safety_distance = 0.5;
+  l.planar = false;
+  l.lo = Eigen::Vector3d(-10, -10, 0);
+  l.hi = Eigen::Vector3d(10, 10, 5);
+  sim::MissionEvent e;
+  e.kind = sim::MissionEvent::Kind::kFormation;
+  e.assign = sim::MissionEvent::Assign::kOptimal;
+  e.formation = {{0, 0, 0}, {0, 1, 0}};
+  MissionCommandMsg m{};
+  to_dds(e, 3.0, m);
+  const sim::MissionEvent back = from_dds(m, 3.0);
+  EXPECT_EQ(back.kind, e.kind);
+  EXPECT_EQ(back.assign, e.assign);
+  EXPECT_EQ(back.formation, e.formation);
+  EXPECT_EQ(judge(m, l, mission), Verdict::kAccepted);
+  auto verdict = [&](auto&& edit) {
+    MissionCommandMsg c = m;
+    edit(c);
+    return judge(c, l, mission);
+  };
+  EXPECT_EQ(verdict([](MissionCommandMsg& c) { c.kind = 3; }), Verdict::kMalformed);
+  EXPECT_EQ(verdict([](MissionCommandMsg& c) { c.assign = 2; }), Verdict::kMalformed);
+  EXPECT_EQ(verdict([](MissionCommandMsg& c) { c.point_count = 3; }), Verdict::kMalformed);         // 2 quadcopters
+  EXPECT_EQ(verdict([](MissionCommandMsg& c) { c.point_count = -1; }), Verdict::kMalformed);
+  EXPECT_EQ(verdict([](MissionCommandMsg& c) { c.point_count = 100000; }), Verdict::kMalformed);
+  EXPECT_EQ(verdict([](MissionCommandMsg& c) { c.points[1].y = 0.4; }), Verdict::kMalformed);       // closer than D
+  EXPECT_EQ(verdict([](MissionCommandMsg& c) { c.points[1].x = NAN; }), Verdict::kNonFinite);
+  EXPECT_EQ(verdict([](MissionCommandMsg& c) { c.at = INFINITY; }), Verdict::kNonFinite);
+  EXPECT_EQ(verdict([](MissionCommandMsg& c) { c.points[1].y = 30; }), Verdict::kOutOfBounds);     // outside around the leader
+  auto goal = [&](double x, double y, double z) {
+    MissionCommandMsg c{};
+    sim::MissionEvent g;
+    g.kind = sim::MissionEvent::Kind::kGoal;
+    g.points = {Eigen::Vector3d(x, y, z)};
+    to_dds(g, -1.0, c);
+    return c;
+  };
+  EXPECT_EQ(judge(goal(3, 3, 1), l, mission), Verdict::kAccepted);
+  EXPECT_EQ(judge(goal(9.5, 3, 1), l, mission), Verdict::kOutOfBounds);  // slot 1 (d = +1 m in x) at 10.5
+  MissionCommandMsg two = goal(3, 3, 1);
+  two.point_count = 2;
+  EXPECT_EQ(judge(two, l, mission), Verdict::kMalformed);  // a goal is one point
+  MissionCommandMsg with_assign = goal(3, 3, 1);
+  with_assign.assign = 1;
+  EXPECT_EQ(judge(with_assign, l, mission), Verdict::kMalformed);
+  MissionLimits no_leader = l;
+  no_leader.has_leader = false;
+  EXPECT_EQ(judge(goal(3, 3, 1), no_leader, mission), Verdict::kMalformed);  // no leader to move
+}
+#endif
 
 }  // namespace
 }  // namespace fmpc::net
