@@ -118,7 +118,7 @@ const Field<MissionEvent> kEventFields[] = {
               .doc = "`[[dx, dy, dz], ...]`: new displacements, one per quadcopter (slot s: the s-th), at least D apart"}},
     {.info = {FMPC_KEY(assign), .kind = Kind::kChoice,
               .doc = "formation only: `keep` each quadcopter on its slot; `optimal` reassigns slots to minimise the "
-                     "largest travel, ties broken by the total (docs/scenario.md)",
+                     "largest travel, ties broken by the total (docs/simulation.md, \"Missions\")",
               .choices = kAssignRules},
      FMPC_REF(MissionEvent, assign)},
 };
