@@ -342,5 +342,33 @@ TEST(MissionFlight, ShippedMissionsAreSafeAndReachEveryEventInTime) {
     }
 }
 
+// The square mission with the predefined reference (Eq. 33 extended, the leader's velocity fed
+// forward) tracks as the dynamic one does; with only quadcopter 0 informed the others follow
+// through the graph: safe, and the path's end is reached, behind the leader while it moves
+// (not bounded: what docs/simulation.md reports).
+TEST(MissionFlight, PredefinedReferenceTracksAndUninformedQuadcoptersFollowThroughTheGraph) {
+  Scenario pre = load_scenario(scenario_file("mission_square.yaml"));
+  pre.controller.reference = ReferenceKind::kPredefined;
+  Scenario one = load_scenario(scenario_file("mission_square.yaml"));
+  one.mission.leader.informed_all = false;
+  one.mission.leader.informed = {0};
+  for (Scenario* s : {&pre, &one}) {
+    validate_scenario(*s);
+    Simulator sim(*s);
+    const Summary sum = summarize(*s, sim.run());
+    ASSERT_TRUE(sum.mission.has_value());
+    const auto& e = sum.mission->events.at(0);
+    std::printf("%s: steady tracking RMS %.4f m, max %.4f m; reached %.1f s; min distance %.3f m, longest link %.3f m\n",
+                s == &pre ? "predefined reference" : "only quadcopter 0 informed", sum.mission->steady_tracking.rms,
+                sum.mission->steady_tracking.max, e.reached_at.value_or(-1), sum.min_agent_distance.value_or(-1),
+                sum.max_edge_distance.value_or(-1));
+    EXPECT_EQ(sum.collisions, 0);
+    EXPECT_EQ(sum.connectivity_violations, 0);
+    ASSERT_TRUE(e.reached_at.has_value());
+    EXPECT_LE(*e.reached_at, 34.0 + 6.0);
+    if (s == &pre) EXPECT_LE(sum.mission->steady_tracking.rms, 0.05);
+  }
+}
+
 }  // namespace
 }  // namespace fmpc::sim

@@ -189,7 +189,8 @@ bool Controller::set_predefined_reference(std::span<const Eigen::Vector3d> refer
 }
 
 // Eq. 33: r_i(k+1) = r_i(k) + Tr sum_j a_ij (r_j(k) - r_i(k)), Euler at Tr, sampled every T;
-// with a virtual leader (issue 14) + Tr g_i (L(t) - r_i(k)), L linear between the control steps.
+// with a virtual leader (issue 14) + Tr (g_i (L(t) - r_i(k)) + L'(t)) for the informed, L linear
+// between the control steps.
 std::vector<std::vector<Eigen::Vector3d>> predefined_references(const Eigen::MatrixXi& adjacency,
                                                                 const std::vector<Eigen::Vector3d>& z0,
                                                                 double period, double euler_step, int steps,
@@ -220,7 +221,9 @@ std::vector<std::vector<Eigen::Vector3d>> predefined_references(const Eigen::Mat
         Eigen::Vector3d u = Eigen::Vector3d::Zero();
         for (int j = 0; j < n; ++j)
           if (adjacency(i, j) != 0 && j != i) u += cur[j] - cur[i];  // Eq. 4
-        if (led && gains[i] > 0.0) u += gains[i] * (L - cur[i]);  // Eq. 33 extended
+        // Eq. 33 extended: towards the leader, and (informed) with its velocity fed forward, so
+        // that a moving leader is followed without the lag |L'|/g.
+        if (led && gains[i] > 0.0) u += gains[i] * (L - cur[i]) + (leader[k] - leader[k - 1]) / period;
         next[i] = cur[i] + h * u;
       }
       cur.swap(next);

@@ -124,8 +124,9 @@ class Controller {
 //! Eq. 33: consensus trajectories from z(0) = x(0) - d by Euler at Tr, sampled every T.
 //! adjacency(i, j) != 0 means i receives from j. Returns [agent][step] for steps 0..steps.
 //! With a virtual leader (issue 14, Eq. 33 extended): r_i(k+1) = r_i(k) + Tr (sum_j a_ij (r_j - r_i)
-//! + g_i (L - r_i)), `leader` (steps + 1) L at the control steps (linear in between), `gains` (n)
-//! g_i (0: not informed). An empty leader: Eq. 33 as it stands.
+//! + g_i (L - r_i) + L') for an informed i (g_i > 0), the uninformed without the last two terms;
+//! `leader` (steps + 1) L at the control steps (linear in between, L' its slope), `gains` (n) g_i
+//! (0: not informed). An empty leader: Eq. 33 as it stands.
 std::vector<std::vector<Eigen::Vector3d>> predefined_references(const Eigen::MatrixXi& adjacency,
                                                                 const std::vector<Eigen::Vector3d>& z0,
                                                                 double period, double euler_step,
