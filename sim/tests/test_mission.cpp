@@ -366,7 +366,9 @@ TEST(MissionFlight, PredefinedReferenceTracksAndUninformedQuadcoptersFollowThrou
     EXPECT_EQ(sum.connectivity_violations, 0);
     ASSERT_TRUE(e.reached_at.has_value());
     EXPECT_LE(*e.reached_at, 34.0 + 6.0);
-    if (s == &pre) EXPECT_LE(sum.mission->steady_tracking.rms, 0.05);
+    if (s == &pre) {
+      EXPECT_LE(sum.mission->steady_tracking.rms, 0.05);
+    }
   }
 }
 
