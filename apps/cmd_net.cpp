@@ -31,7 +31,6 @@
 #include <set>
 #include <stdexcept>
 #include <string>
-#include <utility>
 #include <vector>
 
 namespace fmpc::app {
@@ -49,28 +48,36 @@ std::set<std::string> with(std::set<std::string> s, std::initializer_list<std::s
   return s;
 }
 
-net::RuntimeOptions runtime_options(const ArgParser& p) {
-  net::RuntimeOptions o;
-  if (const auto m = p.value("--mode")) o.mode = net::parse_mode(*m);
-  o.dds.domain = static_cast<int>(p.integer("--domain", 0));
-  o.dds.partition = p.value("--partition").value_or("");
-  o.dds.config = p.value("--dds-config").value_or("");
-  o.dds = net::with_environment(o.dds);
-  o.dds.lease_duration = p.number("--lease", o.dds.lease_duration);
-  o.dds.interface = p.value("--interface").value_or(o.dds.interface);
+//! The DDS options every DDS command shares (--domain, --partition, --dds-config, --lease,
+//! --interface, --peers, --secure), over the environment's.
+net::DdsOptions dds_options(const ArgParser& p) {
+  net::DdsOptions d;
+  d.domain = static_cast<int>(p.integer("--domain", 0));
+  d.partition = p.value("--partition").value_or("");
+  d.config = p.value("--dds-config").value_or("");
+  d = net::with_environment(d);
+  d.lease_duration = p.number("--lease", d.lease_duration);
+  d.interface = p.value("--interface").value_or(d.interface);
   if (const auto peers = p.value("--peers")) {
     std::string item;
     for (char c : *peers + ",") {
       if (c != ',') {
         item += c;
       } else if (!item.empty()) {
-        o.dds.peers.push_back(item);
+        d.peers.push_back(item);
         item.clear();
       }
     }
   }
-  o.dds.keystore = p.value("--secure").value_or("");
-  if (p.value("--secure") && o.dds.keystore.empty()) throw std::invalid_argument("--secure: needs a keystore directory");
+  d.keystore = p.value("--secure").value_or("");
+  if (p.value("--secure") && d.keystore.empty()) throw std::invalid_argument("--secure: needs a keystore directory");
+  return d;
+}
+
+net::RuntimeOptions runtime_options(const ArgParser& p) {
+  net::RuntimeOptions o;
+  if (const auto m = p.value("--mode")) o.mode = net::parse_mode(*m);
+  o.dds = dds_options(p);
   o.envelope_margin = p.number("--envelope-margin", o.envelope_margin);
   o.quarantine = p.number("--quarantine", o.quarantine);
   o.speed = p.number("--speed", o.speed);
@@ -363,21 +370,7 @@ int cmd_command(const Args& args) {
   // readers to wait for are its agents and the world.
   int readers = static_cast<int>(p.integer("--readers", 1));
   net::RuntimeOptions o;
-  o.dds.domain = static_cast<int>(p.integer("--domain", 0));
-  o.dds.partition = p.value("--partition").value_or("");
-  o.dds.config = p.value("--dds-config").value_or("");
-  o.dds = net::with_environment(o.dds);
-  o.dds.lease_duration = p.number("--lease", o.dds.lease_duration);
-  o.dds.interface = p.value("--interface").value_or(o.dds.interface);
-  if (const auto peers = p.value("--peers")) {
-    std::string item;
-    for (char c : *peers + ",") {
-      if (c != ',') item += c;
-      else if (!item.empty()) o.dds.peers.push_back(std::exchange(item, std::string()));
-    }
-  }
-  o.dds.keystore = p.value("--secure").value_or("");
-  if (p.value("--secure") && o.dds.keystore.empty()) throw std::invalid_argument("--secure: needs a keystore directory");
+  o.dds = dds_options(p);
   if (!o.dds.keystore.empty()) o.dds.enclave = net::kCommanderEnclave;
   o.validate();
   if (const auto file = p.value("--scenario")) {
