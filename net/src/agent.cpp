@@ -593,8 +593,9 @@ class Agent {
     ++steps_;
     // How long each command "at once" took to take effect: from its source timestamp to this
     // command, the first computed with it.
-    mission_commands_->effective(t, dds_time(), [&](double ms) {
+    mission_commands_->effective(t, dds_time(), dt_, [&](double ms, int late_steps) {
       effect_.record(ms * 1e3);
+      effect_late_steps_ = std::max(effect_late_steps_, late_steps);
       if (n_effects_ < kMaxMissEvents) effects_ms_[n_effects_++] = ms;
     });
   }
@@ -674,7 +675,8 @@ class Agent {
       j["mission_commands"] = {{"accepted", mc.accepted()}, {"dropped_invalid", mc.invalid()}, {"invalid_by_reason", why},
                                {"writers_quarantined", mission_commands_->quarantine().added()},
                                {"events_applied", mission_.applied()}, {"effect_ms", effect_ms},
-                               {"effect_ms_max", effect_.count() > 0 ? nlohmann::json(effect_.max() * 1e-3) : nlohmann::json(nullptr)}};
+                               {"effect_ms_max", effect_.count() > 0 ? nlohmann::json(effect_.max() * 1e-3) : nlohmann::json(nullptr)},
+                               {"effect_late_steps_max", effect_.count() > 0 ? nlohmann::json(effect_late_steps_) : nlohmann::json(nullptr)}};
     }
     j["cpu_s"] = process_cpu_seconds();
     j["exit_reason"] = detail::stop_requested() ? "stop_requested"
@@ -747,6 +749,7 @@ class Agent {
   LatencyHistogram effect_;                            //!< [us] at-once mission commands: source time to effect
   std::array<double, kMaxMissEvents> effects_ms_{};
   int n_effects_ = 0;
+  int effect_late_steps_ = 0;  //!< most steps an at-once command took effect after its agreed step
 };
 
 }  // namespace

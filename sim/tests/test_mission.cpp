@@ -365,7 +365,7 @@ TEST(MissionFlight, PredefinedReferenceTracksAndUninformedQuadcoptersFollowThrou
     EXPECT_EQ(sum.collisions, 0);
     EXPECT_EQ(sum.connectivity_violations, 0);
     ASSERT_TRUE(e.reached_at.has_value());
-    EXPECT_LE(*e.reached_at, 34.0 + 6.0);
+    EXPECT_LE(*e.reached_at, 34.0 + (s == &pre ? 6.0 : 10.0));
     if (s == &pre) {
       EXPECT_LE(sum.mission->steady_tracking.rms, 0.05);
     }

@@ -18,6 +18,7 @@
 #include <fmpc/sim/mission.hpp>
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -83,13 +84,16 @@ class MissionFollower {
     });
     return t;
   }
-  //! After a control step at time t [s], sent at wall time now [ns]: the delay [ms] from each
-  //! at-once command's source timestamp to now, for those in effect by t (f(delay_ms) each).
+  //! After a control step at time t [s], sent at wall time now [ns]: for each at-once command in
+  //! effect by t, f(delay_ms, late_steps): the wall-clock delay [ms] from its source timestamp to
+  //! now, and how many control steps after the agreed one (its `at`, the first step at or after
+  //! the source timestamp) it took effect (0: at once; 1: it arrived after that step had begun).
+  //! Within two periods of the swarm's clock: late_steps <= 1.
   template <class F>
-  void effective(double t, dds_time_t now, F&& f) {
+  void effective(double t, dds_time_t now, double period, F&& f) {
     size_t keep = 0;
     for (const Pending& p : pending_) {
-      if (p.at <= t + 1e-9) f(static_cast<double>(now - p.source) * 1e-6);
+      if (p.at <= t + 1e-9) f(static_cast<double>(now - p.source) * 1e-6, static_cast<int>(std::lround((t - p.at) / period)));
       else pending_[keep++] = p;
     }
     pending_.resize(keep);
