@@ -130,15 +130,8 @@ double Controller::Impl::reference_and_cost(const StepInput& in, const Eigen::Ve
     if (o.neighbour < 0) continue;
     const Eigen::Vector3d& dj = formation.neighbours[o.neighbour].displacement;
     for (int t = 0; t < hp; ++t) sumZ.col(t) += o.Y.col(t) - dj;  // z_j = x_j - d_j (Eq. 21)
-    if (led) {
-      // Issue 14: where a neighbour's prediction is at rest (no plan: from t = 0, Sec. 4.1.1; a
-      // robust plan past its end), it is predicted to fly on with the leader in the reference
-      // (not in avoidance, where it stays at rest): z_j(k+t) += L(k+t+1) - L(k+t0).
-      int t0 = hp;
-      while (t0 > 0 && o.Y.col(t0 - 1) == (t0 >= 2 ? o.Y.col(t0 - 2) : o.now)) --t0;
-      if (!o.has_plan) t0 = 0;
-      for (int t = t0; t < hp; ++t) sumZ.col(t) += in.leader.path[t + 1] - in.leader.path[t0];
-    }
+    if (led && !o.has_plan)  // issue 14: a neighbour without a plan is predicted to fly with the leader
+      for (int t = 0; t < hp; ++t) sumZ.col(t) += in.leader.path[t + 1] - in.leader.path[0];
     sum_now += o.now - dj;
     ++N;
   }
