@@ -6,7 +6,8 @@
 # The columns (radius 0.3 m) at x = 7, y = +-1.3 leave |y| <= 0.5 m to a quadcopter kept D from
 # both. Complete graph, D = 0.5, E = 7 (the line is 5 m long; at E = 6 the robust connectivity
 # polytopes, centred on the current midpoints, held the moving line 0.22 m behind its leader),
-# noise 0.01 m, lambda 10, gamma 1.
+# noise 0.01 m, lambda 10, gamma 1, leader gain 5 (with gain 1 the five neighbours' plans, which
+# end at rest, held the moving line 0.145 m behind its leader; gain 5: 0.003 m).
 name: square to line to hexagon through a gap
 seed: 1
 dt: 0.1
@@ -33,7 +34,7 @@ controller:
 noise: {position_stddev: 0.01}
 success: {formation_tolerance: 0.05}
 mission:
-  leader: {position: [0, 0, 1], speed: 0.5, informed: all, gain: 1}
+  leader: {position: [0, 0, 1], speed: 0.5, informed: all, gain: 5}
   events:
     - {at: 1, formation: [[-2.5, 0, 0], [-1.5, 0, 0], [-0.5, 0, 0], [0.5, 0, 0], [1.5, 0, 0], [2.5, 0, 0]], assign: optimal}
     - {at: 8, goal: [14, 0, 1]}
