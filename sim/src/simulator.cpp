@@ -135,6 +135,15 @@ class Network {
   std::vector<double> stamp_;               //!< (depth) plan stamp of each recorded step
 };
 
+}  // namespace
+
+Eigen::Vector3d measurement_noise(const Scenario& sc, int step, int receiver, int sender) {
+  return sc.noise.position_stddev * gaussian3(sc.seed, static_cast<std::uint64_t>(step), static_cast<std::uint64_t>(receiver),
+                                              static_cast<std::uint64_t>(sender));
+}
+
+namespace {
+
 //! Persistent workers for phase 1: run(fn) calls fn(worker) on every worker, the caller being
 //! worker 0, and returns when all are done. No allocation per call.
 class Workers {
