@@ -83,6 +83,8 @@ py::object key_value(const sim::Scenario& s, const std::string& path) {
   py::dict d;  // a mapping: its keys, in file order
   for (const sim::ScenarioKey& c : sim::scenario_keys()) {
     if (c.parent() != path) continue;
+    // A mission is a key only when the scenario has one (the writer omits it likewise).
+    if ((c.path == "mission" && !s.mission.enabled) || (c.path == "mission.leader" && !s.mission.has_leader)) continue;
     if (c.has_member() && c.info->has(fields::kOffWhenInfinite)) {
       const fields::Ref member = c.member(s);
       const auto& b = std::get<fields::BoundsRef>(member);
