@@ -4,6 +4,7 @@
 
 #include <optional>
 #include <set>
+#include <sstream>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -86,5 +87,24 @@ class ArgParser {
   std::vector<std::pair<std::string, std::string>> values_;
   std::vector<std::string> positionals_;
 };
+
+//! A comma-separated list of swarm sizes, each a whole number in [2, max] (`--agents 10,100,1000`).
+inline std::vector<int> swarm_sizes(const std::string& flag, const std::string& list, int max) {
+  std::vector<int> sizes;
+  std::stringstream ss(list);
+  for (std::string item; std::getline(ss, item, ',');) {
+    size_t used = 0;
+    int n = 0;
+    try {
+      n = std::stoi(item, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != item.size() || n < 2 || n > max)
+      throw std::invalid_argument("option " + flag + ": '" + item + "' is not a swarm size in [2, " + std::to_string(max) + "]");
+    sizes.push_back(n);
+  }
+  return sizes;
+}
 
 }  // namespace fmpc::app

@@ -231,19 +231,7 @@ int cmd_bench_swarm(const Args& args) {
     throw std::invalid_argument("option --workload: '" + workload + "' is not local or swap");
   const bool swap = workload == "swap";
   if (!p.positionals().empty()) throw std::invalid_argument("unexpected argument '" + p.positionals()[0] + "'");
-  std::vector<int> sizes;
-  std::stringstream ss(p.value("--agents").value_or("10,100,1000"));
-  for (std::string item; std::getline(ss, item, ',');) {
-    size_t used = 0;
-    int n = 0;
-    try {
-      n = std::stoi(item, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != item.size() || n < 2 || n > 100000) throw std::invalid_argument("option --agents: '" + item + "' is not a swarm size in [2, 100000]");
-    sizes.push_back(n);
-  }
+  const std::vector<int> sizes = swarm_sizes("--agents", p.value("--agents").value_or("10,100,1000"), 100000);
   const int steps = static_cast<int>(p.integer("--steps", swap ? 0 : 100));
   const int warmup = static_cast<int>(p.integer("--warmup", 10));
   const int threads = static_cast<int>(p.integer("--threads", static_cast<long>(std::max(1u, std::thread::hardware_concurrency()))));

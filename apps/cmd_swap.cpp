@@ -31,21 +31,7 @@ int cmd_experiment_swap(const Args& args) {
                     {"--no-plot"});
   if (!p.positionals().empty()) throw std::invalid_argument("unexpected argument '" + p.positionals()[0] + "'");
   sim::SwapOptions o;
-  if (const auto a = p.value("--agents")) {
-    o.agents.clear();
-    for (const std::string& item : split(*a)) {
-      size_t used = 0;
-      int n = 0;
-      try {
-        n = std::stoi(item, &used);
-      } catch (const std::exception&) {
-        used = 0;
-      }
-      if (used != item.size() || n < 2 || n > 4096)
-        throw std::invalid_argument("option --agents: '" + item + "' is not a swarm size in [2, 4096]");
-      o.agents.push_back(n);
-    }
-  }
+  if (const auto a = p.value("--agents")) o.agents = swarm_sizes("--agents", *a, 4096);
   if (const auto sh = p.value("--shape")) {
     o.shapes.clear();
     for (const std::string& item : split(*sh)) {
